@@ -1,0 +1,216 @@
+# partfit - a plain Makefile (GNU make).
+#
+#   make            build/libpartfit.a, build/libpartfit.so, build/partfit
+#   make test       every unit test, plus the core compiled with emcc -Werror
+#   make asan       the tests under AddressSanitizer (+LeakSanitizer), in build/asan/
+#   make ubsan      the tests under UndefinedBehaviorSanitizer, in build/ubsan/
+#   make bench      benchmark figures, one "name value" a line, also in build/bench.txt
+#   make fuzz       libFuzzer harnesses (clang-14), FUZZ_SECONDS each
+#   make wasm       the core as WebAssembly into build/wasm/
+#   make install    PREFIX=/usr/local DESTDIR=  (header, both libraries, partfit.pc, the tool)
+#   make deps       installs the Debian packages the build and tests need, if missing
+#   make clean
+#
+# The core (src/*.c) is C11 + libm only; everything that needs libsvm, OpenCV or
+# CMocka lives in src/train/, src/cli/ and tests/.
+
+VERSION   := 0.1.0
+SOVERSION := 0
+
+PREFIX  ?= /usr/local
+DESTDIR ?=
+BUILD   ?= build
+
+CC      ?= cc
+CXX     ?= c++
+EMCC    ?= emcc
+CLANG   ?= clang-14
+# Debian's emscripten needs its node modules on NODE_PATH ("Cannot find module 'acorn'").
+export NODE_PATH ?= /usr/share/nodejs
+
+WARNINGS := -Wall -Wextra -Wshadow -Wvla -Wstrict-prototypes -Wmissing-prototypes \
+            -Wpointer-arith -Wcast-qual -Wundef
+# -ffp-contract=off: no FMA contraction, so exact-mode SVM sums match libsvm bit for bit.
+OPT      ?= -O3 -g
+SANITIZE ?=
+BASE_CFLAGS := -std=c11 -ffp-contract=off -fno-math-errno $(OPT) $(SANITIZE) -Iinclude -Isrc
+CORE_CFLAGS := $(BASE_CFLAGS) $(WARNINGS) -fPIC -fvisibility=hidden -DPF_BUILDING_LIBRARY
+APP_CFLAGS  := $(BASE_CFLAGS) $(WARNINGS) -D_POSIX_C_SOURCE=200809L
+CXXFLAGS_APP := -std=c++17 $(OPT) $(SANITIZE) -Iinclude -Isrc -Wall -Wextra \
+                $(shell pkg-config --cflags opencv4 2>/dev/null)
+LDFLAGS  ?=
+OPENCV_LIBS := -lopencv_imgcodecs -lopencv_imgproc -lopencv_core
+SVM_LIBS    := -lsvm
+TEST_LIBS   := -lcmocka
+
+CORE_SRC  := $(sort $(wildcard src/*.c))
+TRAIN_SRC := $(sort $(wildcard src/train/*.c))
+CLI_SRC   := $(sort $(wildcard src/cli/*.c))
+CLI_CXX   := $(sort $(wildcard src/cli/*.cpp))
+TEST_SRC  := $(sort $(wildcard tests/test_*.c))
+BENCH_SRC := $(sort $(wildcard tests/bench/bench_*.c))
+BENCH_CXX := $(sort $(wildcard tests/bench/*.cpp))
+FUZZ_SRC  := $(sort $(wildcard tests/fuzz/fuzz_*.c))
+HEADERS   := include/partfit.h $(wildcard src/*.h src/train/*.h src/cli/*.h tests/*.h tests/bench/*.h)
+
+CORE_OBJ  := $(CORE_SRC:%.c=$(BUILD)/obj/%.o)
+TRAIN_OBJ := $(TRAIN_SRC:%.c=$(BUILD)/obj/%.o)
+CLI_OBJ   := $(CLI_SRC:%.c=$(BUILD)/obj/%.o) $(CLI_CXX:%.cpp=$(BUILD)/obj/%.o)
+BENCH_CXX_OBJ := $(BENCH_CXX:%.cpp=$(BUILD)/obj/%.o)
+TESTS     := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%)
+BENCHES   := $(BENCH_SRC:tests/bench/%.c=$(BUILD)/bench/%)
+FUZZERS   := $(FUZZ_SRC:tests/fuzz/%.c=$(BUILD)/fuzz/%)
+
+STATIC := $(BUILD)/libpartfit.a
+SHARED := $(BUILD)/libpartfit.so.$(VERSION)
+SONAME := libpartfit.so.$(SOVERSION)
+TRAINLIB := $(BUILD)/libpartfit_train.a
+TOOL   := $(BUILD)/partfit
+PCFILE := $(BUILD)/partfit.pc
+
+.PHONY: all lib test check-tests wasm-check asan ubsan bench fuzz wasm install uninstall deps clean demo eval serve
+.DEFAULT_GOAL := all
+
+all: $(STATIC) $(BUILD)/libpartfit.so $(TOOL) $(PCFILE)
+
+lib: $(STATIC) $(BUILD)/libpartfit.so
+
+$(BUILD)/obj/src/%.o: src/%.c $(HEADERS)
+	@mkdir -p $(dir $@)
+	$(CC) $(CORE_CFLAGS) -c $< -o $@
+
+# Training code and the CLI are applications of the library, not part of it.
+$(BUILD)/obj/src/train/%.o: src/train/%.c $(HEADERS)
+	@mkdir -p $(dir $@)
+	$(CC) $(APP_CFLAGS) -c $< -o $@
+
+$(BUILD)/obj/src/cli/%.o: src/cli/%.c $(HEADERS)
+	@mkdir -p $(dir $@)
+	$(CC) $(APP_CFLAGS) -c $< -o $@
+
+$(BUILD)/obj/%.o: %.cpp $(HEADERS)
+	@mkdir -p $(dir $@)
+	$(CXX) $(CXXFLAGS_APP) -c $< -o $@
+
+$(STATIC): $(CORE_OBJ)
+	@mkdir -p $(dir $@)
+	rm -f $@
+	ar rcs $@ $^
+
+$(SHARED): $(CORE_OBJ)
+	$(CC) -shared -Wl,-soname,$(SONAME) $(SANITIZE) -o $@ $^ -lm
+
+$(BUILD)/libpartfit.so: $(SHARED)
+	ln -sf libpartfit.so.$(VERSION) $(BUILD)/$(SONAME)
+	ln -sf libpartfit.so.$(VERSION) $@
+
+$(TRAINLIB): $(TRAIN_OBJ)
+	@mkdir -p $(dir $@)
+	rm -f $@
+	ar rcs $@ $^
+
+$(TOOL): $(CLI_OBJ) $(TRAINLIB) $(STATIC)
+	$(CXX) $(SANITIZE) $(LDFLAGS) -o $@ $(CLI_OBJ) $(TRAINLIB) $(STATIC) $(OPENCV_LIBS) $(SVM_LIBS) -lm -lpthread
+
+$(PCFILE): Makefile
+	@mkdir -p $(dir $@)
+	printf '%s\n' 'prefix=$(PREFIX)' 'exec_prefix=$${prefix}' 'libdir=$${exec_prefix}/lib' \
+	  'includedir=$${prefix}/include' '' 'Name: partfit' \
+	  'Description: find objects in images by their parts (corners, shape models, exact search)' \
+	  'Version: $(VERSION)' 'Libs: -L$${libdir} -lpartfit' 'Libs.private: -lm' \
+	  'Cflags: -I$${includedir}' > $@
+
+# ---- tests --------------------------------------------------------------------------------
+
+$(BUILD)/tests/%: tests/%.c $(TRAINLIB) $(STATIC) $(HEADERS)
+	@mkdir -p $(dir $@)
+	$(CC) $(APP_CFLAGS) -Wno-missing-prototypes -o $@ $< $(TRAINLIB) $(STATIC) $(TEST_LIBS) $(SVM_LIBS) -lm -lpthread
+
+check-tests: $(TESTS) $(TOOL)
+	@fail=0; for t in $(TESTS); do \
+	  echo "== $$t"; PARTFIT_TOOL=$(TOOL) $$t || { echo "FAILED: $$t"; fail=1; }; \
+	done; \
+	if [ -d tests/cli ]; then for t in tests/cli/*.sh; do \
+	  echo "== $$t"; PARTFIT_TOOL=$(TOOL) sh $$t || { echo "FAILED: $$t"; fail=1; }; \
+	done; fi; \
+	exit $$fail
+
+# The core must compile with Emscripten unchanged, warnings as errors.
+wasm-check:
+	@mkdir -p $(BUILD)/wasm-check
+	@for f in $(CORE_SRC); do \
+	  $(EMCC) -std=c11 -O2 -msimd128 -ffp-contract=off $(WARNINGS) -Werror -Iinclude -Isrc \
+	    -DPF_BUILDING_LIBRARY -c $$f -o $(BUILD)/wasm-check/$$(basename $$f .c).o || exit 1; \
+	done; echo "wasm-check: $(words $(CORE_SRC)) core files compile with emcc -Werror"
+
+test: check-tests wasm-check
+
+asan:
+	$(MAKE) BUILD=build/asan OPT="-O1 -g -fno-omit-frame-pointer" \
+	  SANITIZE="-fsanitize=address,undefined -fno-sanitize-recover=undefined" check-tests
+
+ubsan:
+	$(MAKE) BUILD=build/ubsan OPT="-O1 -g" \
+	  SANITIZE="-fsanitize=undefined -fno-sanitize-recover=undefined" check-tests
+
+# ---- benchmarks ---------------------------------------------------------------------------
+
+$(BUILD)/bench/%: tests/bench/%.c tests/bench/bench.h $(BENCH_CXX_OBJ) $(TRAINLIB) $(STATIC) $(HEADERS)
+	@mkdir -p $(dir $@)
+	$(CXX) -x c -std=c11 $(APP_CFLAGS) -Wno-missing-prototypes -c $< -o $@.o
+	$(CXX) $(SANITIZE) -o $@ $@.o $(BENCH_CXX_OBJ) $(TRAINLIB) $(STATIC) $(OPENCV_LIBS) $(SVM_LIBS) -lm -lpthread
+
+bench: $(BENCHES) $(TOOL)
+	@rm -f $(BUILD)/bench.txt
+	@for b in $(BENCHES); do $$b | tee -a $(BUILD)/bench.txt || exit 1; done
+	@echo "(written to $(BUILD)/bench.txt)"
+
+# ---- fuzzing ------------------------------------------------------------------------------
+
+FUZZ_SECONDS ?= 60
+FUZZ_FLAGS := -std=c11 -O1 -g -Iinclude -Isrc -ffp-contract=off -fsanitize=fuzzer,address,undefined \
+              -fno-sanitize-recover=undefined
+
+$(BUILD)/fuzz/%: tests/fuzz/%.c $(CORE_SRC) $(HEADERS)
+	@mkdir -p $(dir $@)
+	$(CLANG) $(FUZZ_FLAGS) -o $@ $< $(CORE_SRC) -lm
+
+fuzz: $(FUZZERS)
+	@for f in $(FUZZERS); do \
+	  name=$$(basename $$f); corpus=$(BUILD)/fuzz/corpus-$$name; mkdir -p $$corpus; \
+	  echo "== $$name for $(FUZZ_SECONDS) s"; \
+	  $$f -max_total_time=$(FUZZ_SECONDS) -print_final_stats=1 $$corpus tests/fuzz/seeds/$${name#fuzz_} \
+	    || exit 1; \
+	done
+
+# ---- install ------------------------------------------------------------------------------
+
+install: all
+	install -d $(DESTDIR)$(PREFIX)/include $(DESTDIR)$(PREFIX)/lib/pkgconfig $(DESTDIR)$(PREFIX)/bin
+	install -m 644 include/partfit.h $(DESTDIR)$(PREFIX)/include/
+	install -m 644 $(STATIC) $(DESTDIR)$(PREFIX)/lib/
+	install -m 755 $(SHARED) $(DESTDIR)$(PREFIX)/lib/
+	ln -sf libpartfit.so.$(VERSION) $(DESTDIR)$(PREFIX)/lib/$(SONAME)
+	ln -sf libpartfit.so.$(VERSION) $(DESTDIR)$(PREFIX)/lib/libpartfit.so
+	install -m 644 $(PCFILE) $(DESTDIR)$(PREFIX)/lib/pkgconfig/
+	install -m 755 $(TOOL) $(DESTDIR)$(PREFIX)/bin/
+
+uninstall:
+	rm -f $(DESTDIR)$(PREFIX)/include/partfit.h $(DESTDIR)$(PREFIX)/lib/libpartfit.* \
+	  $(DESTDIR)$(PREFIX)/lib/pkgconfig/partfit.pc $(DESTDIR)$(PREFIX)/bin/partfit
+
+# ---- Debian packages ----------------------------------------------------------------------
+
+DEB_PACKAGES := build-essential pkg-config libsvm-dev libsvm-tools libopencv-dev libcmocka-dev \
+                emscripten clang-14 libclang-rt-14-dev opencv-doc nodejs npm chromium
+
+deps:
+	@missing=$$(for p in $(DEB_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || echo $$p; done); \
+	if [ -n "$$missing" ]; then \
+	  echo "deps: installing$$(echo $$missing | sed 's/^/ /')"; \
+	  sudo=; [ "$$(id -u)" = 0 ] || sudo=sudo; \
+	  $$sudo apt-get update -q && DEBIAN_FRONTEND=noninteractive $$sudo apt-get install -y -q $$missing; \
+	else echo "deps: all present"; fi
+
+clean:
+	rm -rf build

@@ -1,0 +1,50 @@
+/* The partfit command-line tool: shared declarations. Not part of the library. */
+#ifndef PF_CLI_H
+#define PF_CLI_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "partfit.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* One subcommand: argv[0] is its name. Returns the process exit status. */
+typedef int (*pf_cli_command)(int argc, char **argv);
+
+int cmd_masks(int argc, char **argv);
+int cmd_features(int argc, char **argv);
+
+/* An 8-bit image owned by the tool (interleaved, channels 1, 3 or 4; RGB order). */
+typedef struct cli_image {
+    uint8_t *data;
+    size_t width, height, channels;
+} cli_image;
+
+/* Image files through OpenCV (imageio.cpp). 0 on success; on failure a message on stderr. */
+int cli_image_load(const char *path, cli_image *out);        /* as RGB */
+int cli_image_save(const char *path, const cli_image *image); /* by the file's extension */
+int cli_image_alloc(cli_image *image, size_t width, size_t height, size_t channels);
+void cli_image_release(cli_image *image);
+pf_image_view cli_image_view(const cli_image *image);
+
+/* Drawing on an RGB cli_image (OpenCV, anti-aliased). Colours are 0xRRGGBB. */
+void cli_draw_line(cli_image *image, double x0, double y0, double x1, double y1, uint32_t rgb,
+                   int thickness);
+void cli_draw_circle(cli_image *image, double x, double y, double radius, uint32_t rgb,
+                     int thickness); /* thickness < 0 fills */
+void cli_draw_text(cli_image *image, double x, double y, const char *text, double scale,
+                   uint32_t rgb);
+
+/* Reports "partfit CMD: what: status sentence" on stderr and returns 1. */
+int cli_fail(const char *cmd, const char *what, enum pf_status status);
+/* Parses "X,Y" into two size_t values. 0 on success. */
+int cli_parse_xy(const char *text, size_t *x, size_t *y);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif

@@ -1,0 +1,65 @@
+/* partfit: the command-line tool. Each subcommand lives in its own cmd_*.c file. */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "cli.h"
+
+static const struct {
+    const char *name;
+    pf_cli_command run;
+    const char *summary;
+} commands[] = {
+    {"masks", cmd_masks, "draw the feature bank's masks: masks [--out masks.png] [feature options]"},
+    {"features", cmd_features, "print one pixel's descriptor: features IMAGE --at X,Y"},
+};
+
+static void usage(FILE *to)
+{
+    fprintf(to, "partfit %s - find objects in images by their parts\n\nusage: partfit COMMAND [ARGS]\n\n",
+            pf_version());
+    for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
+        fprintf(to, "  %-14s %s\n", commands[i].name, commands[i].summary);
+    fprintf(to, "\n'partfit COMMAND --help' for a command's options.\n");
+}
+
+int cli_fail(const char *cmd, const char *what, enum pf_status status)
+{
+    fprintf(stderr, "partfit %s: %s: %s\n", cmd, what, pf_status_str(status));
+    return 1;
+}
+
+int cli_parse_xy(const char *text, size_t *x, size_t *y)
+{
+    char *end;
+    if (!text || text[0] == '-')
+        return -1;
+    unsigned long long a = strtoull(text, &end, 10);
+    if (end == text || *end != ',' || end[1] == '-')
+        return -1;
+    const char *second = end + 1;
+    unsigned long long b = strtoull(second, &end, 10);
+    if (end == second || *end != '\0')
+        return -1;
+    *x = (size_t)a;
+    *y = (size_t)b;
+    return 0;
+}
+
+int main(int argc, char **argv)
+{
+    if (argc < 2 || !strcmp(argv[1], "--help") || !strcmp(argv[1], "-h") || !strcmp(argv[1], "help")) {
+        usage(argc < 2 ? stderr : stdout);
+        return argc < 2 ? 2 : 0;
+    }
+    if (!strcmp(argv[1], "--version")) {
+        printf("partfit %s\n", pf_version());
+        return 0;
+    }
+    for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
+        if (!strcmp(argv[1], commands[i].name))
+            return commands[i].run(argc - 1, argv + 1);
+    fprintf(stderr, "partfit: unknown command '%s'\n\n", argv[1]);
+    usage(stderr);
+    return 2;
+}

@@ -1,0 +1,35 @@
+/* Private helpers shared by the core's stages. Not installed. */
+#ifndef PF_INTERNAL_H
+#define PF_INTERNAL_H
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include "partfit.h"
+
+/* a * b into *out; false (and *out untouched) when it overflows. */
+static inline bool pf__mul_size(size_t a, size_t b, size_t *out)
+{
+    if (a != 0 && b > SIZE_MAX / a)
+        return false;
+    *out = a * b;
+    return true;
+}
+
+/* a * b * c into *out; false when it overflows. */
+static inline bool pf__mul3_size(size_t a, size_t b, size_t c, size_t *out)
+{
+    size_t ab;
+    return pf__mul_size(a, b, &ab) && pf__mul_size(ab, c, out);
+}
+
+/* calloc of n elements of size bytes, NULL on overflow or failure. */
+void *pf__calloc(size_t n, size_t size);
+/* malloc of n elements of size bytes, NULL on overflow or failure. */
+void *pf__malloc(size_t n, size_t size);
+
+/* Every pixel finite? (PF_GRAYF32 inputs and float images from the user.) */
+bool pf__image_finite(const pf_image *image);
+
+#endif

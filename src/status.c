@@ -1,0 +1,45 @@
+/* Status strings, version, and the allocation helpers every stage shares. */
+#include <stdlib.h>
+
+#include "internal.h"
+
+const char *pf_version(void)
+{
+    return PF_VERSION_STRING;
+}
+
+const char *pf_status_str(enum pf_status status)
+{
+    switch (status) {
+    case PF_OK: return "success";
+    case PF_ERR_NULL: return "a required pointer argument is NULL";
+    case PF_ERR_ARG: return "an argument is out of range or not a finite number";
+    case PF_ERR_SIZE: return "a size is zero, too large, overflows or does not fit";
+    case PF_ERR_NOMEM: return "out of memory";
+    case PF_ERR_FORMAT: return "unknown pixel format or wrong kind of data";
+    case PF_ERR_PARSE: return "malformed, truncated or invalid file or buffer";
+    case PF_ERR_IO: return "a file could not be opened, read or written";
+    case PF_ERR_UNSUPPORTED: return "valid input that partfit does not support";
+    case PF_ERR_DEGENERATE: return "too few points or a degenerate configuration";
+    case PF_ERR_MISMATCH: return "parts that must agree do not (e.g. feature dimension and model)";
+    case PF_ERR_NOT_FOUND: return "the requested item does not exist";
+    case PF_STATUS_COUNT_: break;
+    }
+    return "unknown status";
+}
+
+void *pf__calloc(size_t n, size_t size)
+{
+    size_t bytes;
+    if (!pf__mul_size(n, size, &bytes) || bytes == 0)
+        return NULL;
+    return calloc(n, size);
+}
+
+void *pf__malloc(size_t n, size_t size)
+{
+    size_t bytes;
+    if (!pf__mul_size(n, size, &bytes) || bytes == 0)
+        return NULL;
+    return malloc(bytes);
+}
