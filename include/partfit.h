@@ -209,6 +209,46 @@ PF_API enum pf_status pf_feature_map_rows(const pf_feature_map *map, size_t y0, 
 PF_API enum pf_status pf_feature_map_at(const pf_feature_map *map, size_t x, size_t y,
                                         float *out, size_t out_len);
 
+/* ---- candidates (shared by the heatmap, the search and the detector) --------------------- */
+
+/* A candidate part: a peak of a part heatmap, or a point from the caller's own detector. */
+typedef struct pf_candidate {
+    double x, y;       /* pixel coordinates, origin at the top-left pixel's centre */
+    double confidence; /* the part detector's score (an SVM margin: > 0 means "a part") */
+    int type;          /* part type for multi-class detectors; -1 = any model point */
+} pf_candidate;
+
+/* ---- annotations ------------------------------------------------------------------------- */
+
+/*
+ * Annotated images: dlib's imglab XML (read and write; boxes with named parts, the parts'
+ * names being their indices "0", "1", ...) and the JSON layout of the real-rubik data set
+ * (read). For cubes the 7 parts are ordered: the front vertex where three faces meet, then the
+ * outline corners counter-clockwise as seen on screen (y down).
+ */
+#define PF_MAX_PARTS 32
+
+typedef struct pf_object_annotation {
+    char label[32];                 /* e.g. "cube"; "" if none */
+    double box[4];                  /* x, y, width, height; all 0 when not given */
+    size_t n_parts;                 /* <= PF_MAX_PARTS */
+    double parts[PF_MAX_PARTS][2];  /* x, y */
+    unsigned char visible[PF_MAX_PARTS]; /* 0 = the part is missing (not seen or not labelled) */
+} pf_object_annotation;
+
+typedef struct pf_image_annotation {
+    char *file;                     /* as written in the file (relative to it, usually) */
+    size_t width, height;           /* 0 when not given */
+    char kind[32];                  /* e.g. "cube", "empty", "impossible"; "" if none */
+    size_t n_objects;
+    pf_object_annotation *objects;
+} pf_image_annotation;
+
+typedef struct pf_annotations {
+    size_t n_images;
+    pf_image_annotation *images;
+} pf_annotations;
+
 /* ---- later stages ------------------------------------------------------------------------ */
 /* SVM inference (svm.c), heatmap and candidates (heatmap.c), affine fit (affine.c), shape
  * models (shape.c), correspondence search (search.c), synthetic scenes (synth.c),
