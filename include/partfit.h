@@ -234,6 +234,7 @@ typedef struct pf_object_annotation {
     size_t n_parts;                 /* <= PF_MAX_PARTS */
     double parts[PF_MAX_PARTS][2];  /* x, y */
     unsigned char visible[PF_MAX_PARTS]; /* 0 = the part is missing (not seen or not labelled) */
+    unsigned char ignore;           /* imglab's ignore='1': neither a positive nor a negative */
 } pf_object_annotation;
 
 typedef struct pf_image_annotation {
@@ -253,6 +254,209 @@ typedef struct pf_annotations {
 /* SVM inference (svm.c), heatmap and candidates (heatmap.c), affine fit (affine.c), shape
  * models (shape.c), correspondence search (search.c), synthetic scenes (synth.c),
  * annotations (annotations.c) and the detector (detect.c) add their sections below. */
+
+/* ---- SVM models -------------------------------------------------------------------------- */
+
+/*
+ * SVM inference on models trained by libsvm (svm-train, or partfit's trainer) and kept in
+ * libsvm's text model format, without libsvm: the core builds for WebAssembly.
+ *
+ * Formats: libsvm 3.24 (Debian's) and 3.37, whose one-class models may carry
+ * "prob_density_marks". Every svm_type and kernel except the precomputed kernel, which is
+ * refused with PF_ERR_UNSUPPORTED. A model that is malformed, truncated or hostile (huge or
+ * negative counts, NaN or inf anywhere, SV indices not strictly increasing, a missing SV
+ * section, trailing garbage) gives PF_ERR_PARSE. Saving writes the bytes svm_save_model()
+ * writes (coefficients and parameters %.17g, SV values %.8g): a model libsvm saved comes back
+ * byte for byte. Numbers are read and written with '.' whatever the C locale.
+ *
+ * Two ways to predict:
+ *
+ *   Exact mode (pf_svm_predict_values() and friends, double precision): the decision values,
+ *   labels and probabilities are bit-identical to libsvm's svm_predict_values(),
+ *   svm_predict() and svm_predict_probability() on the same model file and input, on the same
+ *   machine (same C library exp() and tanh(); partfit is built without FMA contraction). It
+ *   sums in libsvm's order, but many support vectors at a time in SIMD lanes.
+ *
+ *   Fast mode (pf_svm_fast_decision(), float32, dense batches, for heatmaps): SVs stored as a
+ *   float matrix with precomputed norms (RBF: |x - s|^2 = |x|^2 + |s|^2 - 2 x.s), blocks of
+ *   inputs x SVs in SIMD registers (AVX2 chosen at load time on x86-64, SIMD128 under
+ *   Emscripten) and a float exp() accurate to a few ulp. Guarantee: wherever an exact decision
+ *   value d satisfies |d| > 1e-4 * scale, with scale = |rho| + sum_i |coef_i K(x, s_i)|, the
+ *   fast value has the same sign (so labels agree whenever every pairwise value is that
+ *   clear); in practice fast values are within about 1e-6 * scale of exact ones.
+ *
+ * Input vectors. Sparse: n (index, value) pairs, indices >= 0 and strictly increasing (no -1
+ * terminator), values any double (non-finite values give what libsvm gives). Dense: x[j] is
+ * feature j + 1 (libsvm indices start at 1), values finite (else PF_ERR_ARG); a dense vector
+ * gives exactly what libsvm gives for the same features as sparse nodes. Vectors may be
+ * shorter or longer than the model's dimension: missing features are 0, as in libsvm.
+ *
+ * A model is read-only once loaded: any number of threads may predict with it at once.
+ */
+enum pf_svm_type { /* libsvm's numbering */
+    PF_SVM_C_SVC = 0,
+    PF_SVM_NU_SVC = 1,
+    PF_SVM_ONE_CLASS = 2,
+    PF_SVM_EPSILON_SVR = 3,
+    PF_SVM_NU_SVR = 4
+};
+
+enum pf_svm_kernel { /* libsvm's numbering */
+    PF_SVM_LINEAR = 0,      /* x.s */
+    PF_SVM_POLY = 1,        /* (gamma x.s + coef0)^degree */
+    PF_SVM_RBF = 2,         /* exp(-gamma |x - s|^2) */
+    PF_SVM_SIGMOID = 3,     /* tanh(gamma x.s + coef0) */
+    PF_SVM_PRECOMPUTED = 4  /* never loaded: PF_ERR_UNSUPPORTED */
+};
+
+/* One sparse feature (the same members as libsvm's svm_node). */
+typedef struct pf_svm_node {
+    int index;
+    double value;
+} pf_svm_node;
+
+typedef struct pf_svm_model pf_svm_model;
+
+/* What a model is. Pointers point into the model and live as long as it. */
+typedef struct pf_svm_info {
+    enum pf_svm_type svm_type;
+    enum pf_svm_kernel kernel;
+    int degree;                 /* as in the file (0 unless polynomial) */
+    double gamma, coef0;        /* as in the file (0 when the kernel has none) */
+    size_t nr_class;            /* classes; 2 for one-class and regression, as libsvm */
+    size_t n_sv;                /* support vectors (total_sv) */
+    size_t n_decision_values;   /* nr_class (nr_class - 1) / 2 for C/nu-SVC, else 1 */
+    size_t dim;                 /* the largest feature index in any SV (0 if none) */
+    const int *labels;          /* nr_class labels in libsvm's order; NULL unless given */
+    const int *sv_per_class;    /* nr_class counts (nr_sv); NULL unless given */
+    int has_probability;        /* pf_svm_predict_probability() works: probA and probB
+                                   (C/nu-SVC), or prob_density_marks (one-class, 3.37) */
+    int has_svr_sigma;          /* regression with probA: the Laplace scale below */
+    double svr_sigma;           /* what svm-predict -b 1 reports for regression */
+    int fast_available;         /* fast mode works (the model fits a dense float matrix) */
+} pf_svm_info;
+
+/* Loading: the whole of a model file, or of a buffer of size bytes (need not end in NUL). */
+PF_API enum pf_status pf_svm_load_file(const char *path, pf_svm_model **out);
+PF_API enum pf_status pf_svm_load_buffer(const void *data, size_t size, pf_svm_model **out);
+PF_API void pf_svm_free(pf_svm_model *model);
+PF_API enum pf_status pf_svm_get_info(const pf_svm_model *model, pf_svm_info *out);
+
+/* Saving in libsvm's format. pf_svm_save_size() gives the text's length in bytes;
+ * pf_svm_save_buffer() writes it (no NUL) if capacity allows (else PF_ERR_SIZE, nothing
+ * written) and sets *written. */
+PF_API enum pf_status pf_svm_save_file(const pf_svm_model *model, const char *path);
+PF_API enum pf_status pf_svm_save_size(const pf_svm_model *model, size_t *size);
+PF_API enum pf_status pf_svm_save_buffer(const pf_svm_model *model, void *buffer,
+                                         size_t capacity, size_t *written);
+
+/* Exact mode. dec receives n_decision_values values (dec_len at least that, else
+ * PF_ERR_SIZE) in libsvm's order: pairs (0,1), (0,2), ..., (1,2), ... of the label order, a
+ * positive value voting for the first class of the pair. label (may be NULL in _values and
+ * _probability) receives svm_predict()'s answer: the label voted for, +1 / -1 for one-class,
+ * the value for regression. */
+PF_API enum pf_status pf_svm_predict_values(const pf_svm_model *model, const pf_svm_node *x,
+                                            size_t n, double *dec, size_t dec_len,
+                                            double *label);
+PF_API enum pf_status pf_svm_predict(const pf_svm_model *model, const pf_svm_node *x, size_t n,
+                                     double *label);
+/* svm_predict_probability(): prob receives nr_class probabilities in label order (Platt
+ * sigmoids coupled pairwise) for C/nu-SVC, or 2 (normal, outlier) for a one-class model with
+ * density marks; label the most probable class. PF_ERR_UNSUPPORTED without has_probability. */
+PF_API enum pf_status pf_svm_predict_probability(const pf_svm_model *model,
+                                                 const pf_svm_node *x, size_t n, double *prob,
+                                                 size_t prob_len, double *label);
+/* The same on dense input: x[j] is feature j + 1, dim values, all finite. */
+PF_API enum pf_status pf_svm_predict_values_dense(const pf_svm_model *model, const double *x,
+                                                  size_t dim, double *dec, size_t dec_len,
+                                                  double *label);
+PF_API enum pf_status pf_svm_predict_dense(const pf_svm_model *model, const double *x,
+                                           size_t dim, double *label);
+PF_API enum pf_status pf_svm_predict_probability_dense(const pf_svm_model *model,
+                                                       const double *x, size_t dim,
+                                                       double *prob, size_t prob_len,
+                                                       double *label);
+
+/* Fast mode: n dense float vectors x[i * dim + j] (feature j + 1; finite, else PF_ERR_ARG)
+ * into dec[i * n_decision_values + p], float; for two classes the single value, positive for
+ * the first label of the model's label order. dec_len (in floats) at least n *
+ * n_decision_values. Allocates nothing; PF_ERR_UNSUPPORTED unless fast_available. */
+PF_API enum pf_status pf_svm_fast_decision(const pf_svm_model *model, const float *x, size_t n,
+                                           size_t dim, float *dec, size_t dec_len);
+/* Labels from n vectors' fast decision values, by svm_predict()'s rule (votes, the sign for
+ * one-class, the value for regression). */
+PF_API enum pf_status pf_svm_fast_labels(const pf_svm_model *model, const float *dec, size_t n,
+                                         double *labels);
+/* A cascade: fast decision values from only the n_sv support vectors of largest |coefficient|
+ * (for several classes the largest over an SV's coefficients), n_sv <= n_sv of the model.
+ * pf_svm_fast_bound() bounds, for an RBF model, how far the remaining SVs can move any
+ * decision value: |full - partial| <= *bound (up to float rounding), as RBF kernel values lie
+ * in [0, 1]. Other kernels: PF_ERR_UNSUPPORTED. */
+PF_API enum pf_status pf_svm_fast_decision_partial(const pf_svm_model *model, size_t n_sv,
+                                                   const float *x, size_t n, size_t dim,
+                                                   float *dec, size_t dec_len);
+PF_API enum pf_status pf_svm_fast_bound(const pf_svm_model *model, size_t n_sv, double *bound);
+
+/* ---- annotation files -------------------------------------------------------------------- */
+
+/*
+ * Reading. pf_annotations_load_buffer() tells the format by its content:
+ *   - dlib's imglab XML: <dataset><images><image file='..' [width='..' height='..']>
+ *     <box top left width height [ignore='1']><label>cube</label><part name='0' x y/>...
+ *     Part names must be indices "0" .. "31" (else PF_ERR_UNSUPPORTED); a part not written is
+ *     missing (visible 0, at 0,0). n_parts is one more than the largest index, or the box's
+ *     parts='N' attribute (partfit writes it) when that is larger. An image's kind='..'
+ *     attribute (partfit's) fills kind. Other elements and attributes are skipped. Encoding:
+ *     UTF-8, or ISO-8859-1 when declared so (dlib declares it, but writes file names as they are:
+ *     a file declared ISO-8859-1 that is valid UTF-8 is read as UTF-8).
+ *   - the real-rubik JSON: {"images": [{"file", "width", "height", "kind",
+ *     "cubes": [{"corners": [[x, y] or null, ...], "visible": [true/false, ...]}]}]}; each cube
+ *     becomes an object labelled "cube" with its corners in the file's order (no box). A null
+ *     corner is missing; "visible" may be absent (all visible).
+ * The XML reader is a strict subset of XML 1.0 (no DTDs, only the five predefined entities and
+ * character references); the JSON reader is strict RFC 8259. Anything malformed, truncated, too
+ * deep, with non-finite or out-of-range numbers, wrong types, missing required fields or invalid
+ * UTF-8 gives PF_ERR_PARSE; a document of neither kind PF_ERR_FORMAT; one of more than
+ * PF_ANNOTATIONS_MAX_BYTES PF_ERR_SIZE. Strings longer than their fields (label, kind: 31
+ * bytes) give PF_ERR_UNSUPPORTED.
+ */
+#define PF_ANNOTATIONS_MAX_BYTES ((size_t)1 << 27)
+
+PF_API enum pf_status pf_annotations_load_buffer(const void *data, size_t size,
+                                                 pf_annotations **out);
+PF_API enum pf_status pf_annotations_load_file(const char *path, pf_annotations **out);
+/* Frees annotations made by the functions here (not ones the caller built by hand). */
+PF_API void pf_annotations_free(pf_annotations *annotations);
+
+/* Building: an empty set, then images and objects appended (copied). The arrays of a set from
+ * these functions or a loader belong to the library: change values in place, never resize.
+ * add_image copies file (not NULL) and kind (NULL for ""; at most 31 bytes, else PF_ERR_ARG)
+ * and gives the new image's index (index may be NULL). add_object checks that the image exists
+ * (PF_ERR_NOT_FOUND), that n_parts <= PF_MAX_PARTS, the label is terminated and the box and
+ * parts finite (PF_ERR_ARG). */
+PF_API enum pf_status pf_annotations_new(pf_annotations **out);
+PF_API enum pf_status pf_annotations_add_image(pf_annotations *annotations, const char *file,
+                                               size_t width, size_t height, const char *kind,
+                                               size_t *index);
+PF_API enum pf_status pf_annotations_add_object(pf_annotations *annotations, size_t image,
+                                                const pf_object_annotation *object);
+
+/* Writing imglab XML (UTF-8), which the reader above and dlib's imglab read. Only visible parts
+ * are written (imglab has no place for a hidden part's position). Coordinates are written
+ * exactly (the shortest decimal that reads back to the same double) unless flags has
+ * PF_IMGLAB_INTEGER, which rounds them to the integers dlib's own loader insists on. Strings
+ * must be UTF-8 without control characters other than tab and newline, numbers finite
+ * (else PF_ERR_ARG, nothing written). _size gives the document's length in bytes; _buffer
+ * writes it (no NUL) if capacity allows (else PF_ERR_SIZE, nothing written) and sets *written;
+ * _file writes a file (on failure PF_ERR_IO and no file is left). */
+#define PF_IMGLAB_INTEGER 1u
+PF_API enum pf_status pf_annotations_imglab_size(const pf_annotations *annotations,
+                                                 unsigned flags, size_t *size);
+PF_API enum pf_status pf_annotations_imglab_buffer(const pf_annotations *annotations,
+                                                   unsigned flags, void *buffer,
+                                                   size_t capacity, size_t *written);
+PF_API enum pf_status pf_annotations_save_imglab(const pf_annotations *annotations,
+                                                 unsigned flags, const char *path);
 
 #ifdef __cplusplus
 }

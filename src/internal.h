@@ -32,4 +32,12 @@ void *pf__malloc(size_t n, size_t size);
 /* Every pixel finite? (PF_GRAYF32 inputs and float images from the user.) */
 bool pf__image_finite(const pf_image *image);
 
+/* On x86-64 Linux with GCC a hot loop marked PF__CLONES is also built for AVX2 and the
+ * variant chosen at load time (clang and Emscripten build the one portable variant). */
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && defined(__linux__)
+#define PF__CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define PF__CLONES
+#endif
+
 #endif
