@@ -12,6 +12,8 @@ static const struct {
 } commands[] = {
     {"masks", cmd_masks, "draw the feature bank's masks: masks [--out masks.png] [feature options]"},
     {"features", cmd_features, "print one pixel's descriptor: features IMAGE --at X,Y"},
+    {"svm-predict", cmd_svm_predict,
+     "libsvm's svm-predict: svm-predict [-b 0|1] [-q] test_file model_file output_file"},
 };
 
 static void usage(FILE *to)
