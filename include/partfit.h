@@ -458,6 +458,70 @@ PF_API enum pf_status pf_annotations_imglab_buffer(const pf_annotations *annotat
 PF_API enum pf_status pf_annotations_save_imglab(const pf_annotations *annotations,
                                                  unsigned flags, const char *path);
 
+/* ---- part heatmap and candidates --------------------------------------------------------- */
+
+/*
+ * The corner heatmap: every pixel's SVM margin (the paper's corner-heatmap), positive where the
+ * SVM says "a part". The part SVM is any two-class model on the feature bank's descriptors;
+ * params.part_label names its class that means "part" (the margin's sign follows it).
+ *
+ * Full heatmap: the model at every pixel (or every step-th pixel), in fast mode (float32) or
+ * exact mode (libsvm's bits, slow: it is for checking).
+ *
+ * Cascade (the shortcut): a linear prefilter model (libsvm format, linear kernel, trained on
+ * the same descriptors) scores every pixel for 277 multiply-adds; only pixels whose linear
+ * margin exceeds prefilter_threshold get the full model. The rest are set to the lowest margin
+ * the image got from the full model (never above any evaluated pixel), so a picture of the
+ * heatmap stays readable and no candidate comes from them. The trainer chooses the threshold
+ * so that the prefilter passes nearly every true part; `make bench` measures how many of the
+ * full heatmap's top-K candidates the cascade keeps.
+ */
+typedef struct pf_heatmap_params {
+    int part_label;                 /* the model's label meaning "part"; default 1 */
+    int exact;                      /* 1: exact-mode SVM; default 0 (fast mode) */
+    size_t step;                    /* 1 (default): every pixel; k: every k-th in x and y */
+    const pf_svm_model *prefilter;  /* optional linear model for the cascade; default NULL */
+    double prefilter_threshold;     /* pixels at or below it skip the full model; default 0 */
+} pf_heatmap_params;
+
+PF_API void pf_heatmap_params_default(pf_heatmap_params *params);
+
+/* Statistics of one heatmap. */
+typedef struct pf_heatmap_stats {
+    size_t pixels;          /* pixels on the grid */
+    size_t full_evaluated;  /* of those, how many the full model scored */
+    double features_ms, prefilter_ms, svm_ms; /* wall-clock time of each part */
+} pf_heatmap_stats;
+
+/* The heatmap of an intensity image into *out: ceil(width / step) x ceil(height / step),
+ * pixel (i, j) the margin at (i step, j step). stats may be NULL. PF_ERR_MISMATCH when the model
+ * is not a two-class model with part_label among its labels, or expects more features than the
+ * bank makes; PF_ERR_UNSUPPORTED when the prefilter is not a linear two-class model. */
+PF_API enum pf_status pf_heatmap(const pf_features *features, const pf_svm_model *model,
+                                 const pf_image *intensity, const pf_heatmap_params *params,
+                                 pf_image **out, pf_heatmap_stats *stats);
+
+/* Candidates from a heatmap: local maxima (no 8-neighbour higher) above threshold, greedy
+ * non-maximum suppression (a peak within min_distance of a stronger kept one is dropped), the
+ * strongest max_candidates, each refined to sub-pixel accuracy by fitting a parabola through
+ * the peak and its neighbours along x and along y (the offset clamped to half a pixel).
+ * Coordinates are in heatmap pixels times scale (pass the heatmap's step, or 1). Sorted by
+ * confidence, strongest first; ties by position, so the result is deterministic. */
+typedef struct pf_candidate_params {
+    double threshold;       /* default 0: the SVM's own decision boundary */
+    size_t max_candidates;  /* K; default 50 */
+    double min_distance;    /* in heatmap pixels; default 3 */
+    int subpixel;           /* default 1 */
+    double scale;           /* default 1 */
+} pf_candidate_params;
+
+PF_API void pf_candidate_params_default(pf_candidate_params *params);
+
+/* Writes at most capacity candidates to out and their number to *count. */
+PF_API enum pf_status pf_heatmap_candidates(const pf_image *heatmap,
+                                            const pf_candidate_params *params,
+                                            pf_candidate *out, size_t capacity, size_t *count);
+
 #ifdef __cplusplus
 }
 #endif

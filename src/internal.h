@@ -29,6 +29,9 @@ void *pf__calloc(size_t n, size_t size);
 /* malloc of n elements of size bytes, NULL on overflow or failure. */
 void *pf__malloc(size_t n, size_t size);
 
+/* Wall-clock milliseconds from an arbitrary origin (C11 timespec_get), for stage timings. */
+double pf__now_ms(void);
+
 /* Every pixel finite? (PF_GRAYF32 inputs and float images from the user.) */
 bool pf__image_finite(const pf_image *image);
 

@@ -1,5 +1,6 @@
 /* Status strings, version, and the allocation helpers every stage shares. */
 #include <stdlib.h>
+#include <time.h>
 
 #include "internal.h"
 
@@ -42,4 +43,12 @@ void *pf__malloc(size_t n, size_t size)
     if (!pf__mul_size(n, size, &bytes) || bytes == 0)
         return NULL;
     return malloc(bytes);
+}
+
+double pf__now_ms(void)
+{
+    struct timespec t;
+    if (timespec_get(&t, TIME_UTC) != TIME_UTC)
+        return 0;
+    return (double)t.tv_sec * 1e3 + (double)t.tv_nsec * 1e-6;
 }
