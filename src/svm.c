@@ -425,9 +425,9 @@ static enum pf_status prepare(pf_svm_model *m)
     size_t cells;
     m->use_dense = pf__mul3_size(m->n_blocks * PF__SVM_BLOCK, m->width, 1, &cells) &&
                    cells / 8 <= n_nodes + 8192;
-    if (m->use_dense && cells > 0) {
+    if (m->use_dense) {
         size_t bytes;
-        if (!pf__mul_size(cells, sizeof(double), &bytes))
+        if (!pf__mul_size(cells ? cells : 1, sizeof(double), &bytes))
             return PF_ERR_NOMEM;
         m->dense_alloc = pf__aligned_alloc(bytes, (void **)&m->dense);
         if (!m->dense_alloc)

@@ -112,12 +112,12 @@ enum pf_status pf__svm_fast_new(const pf_svm_model *m, struct pf__svm_fast **out
     f->coef = pf__calloc(slots ? slots * (f->multi ? rows : 1) : 1, sizeof *f->coef);
     f->rho = pf__malloc(f->n_dec ? f->n_dec : 1, sizeof *f->rho);
     if (f->multi) {
-        f->cls = pf__malloc(slots, sizeof *f->cls);
+        f->cls = pf__malloc(slots ? slots : 1, sizeof *f->cls);
         f->pair_of = pf__malloc(m->nr_class * rows, sizeof *f->pair_of);
     }
     bool ok = rank && f->order && f->norm && f->coef && f->rho &&
               (!f->multi || (f->cls && f->pair_of)) &&
-              pf__mul3_size(slots, f->dim ? f->dim : 1, sizeof(float), &bytes);
+              pf__mul3_size(slots ? slots : 1, f->dim ? f->dim : 1, sizeof(float), &bytes);
     if (ok) {
         f->sv_alloc = pf__aligned_alloc(bytes, (void **)&f->sv);
         ok = f->sv_alloc != NULL;
