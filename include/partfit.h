@@ -376,6 +376,13 @@ PF_API enum pf_status pf_svm_predict_probability_dense(const pf_svm_model *model
                                                        const double *x, size_t dim,
                                                        double *prob, size_t prob_len,
                                                        double *label);
+/* A batch of n dense vectors x[i * dim + j]: dec[i * n_decision_values + p] and labels[i]
+ * (labels may be NULL), bit-identical to n calls of pf_svm_predict_values_dense() but faster,
+ * as each block of SVs serves several inputs while it is in cache. */
+PF_API enum pf_status pf_svm_predict_values_dense_batch(const pf_svm_model *model,
+                                                        const double *x, size_t n, size_t dim,
+                                                        double *dec, size_t dec_len,
+                                                        double *labels);
 
 /* Fast mode: n dense float vectors x[i * dim + j] (feature j + 1; finite, else PF_ERR_ARG)
  * into dec[i * n_decision_values + p], float; for two classes the single value, positive for

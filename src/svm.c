@@ -773,50 +773,81 @@ typedef double v4d __attribute__((vector_size(4 * sizeof(double))));
 typedef double v4d_unaligned __attribute__((vector_size(4 * sizeof(double)), aligned(8), may_alias));
 #define LOAD4D(p) (*(const v4d_unaligned *)(p))
 
-/* Inner sums of every SV block against the dense input x (width columns), 16 SVs a block as
- * four 4-lane chains: the RBF chain starts at `head` (the input's own terms before the first
- * column), adds (x_c - s_c)^2 column by column, then the tail terms t_k = x_k^2 of input
- * features past the last column; other kernels add x_c s_c. Each lane does exactly the
- * operations libsvm does for its SV, in the same order. */
+/* Sums of one block of 16 SVs against one input, four 4-lane chains: the RBF chain starts at
+ * the input's head (its own terms before the first column), adds (x_c - s_c)^2 column by
+ * column, then its tail terms t_k = x_k^2 of features past the last column; other kernels add
+ * x_c s_c. Each lane does exactly the operations libsvm does for its SV, in the same order. */
+#define BLOCK_CHAINS(x, a0, a1, a2, a3)                                                         \
+    do {                                                                                       \
+        const v4d xc = {(x)[c], (x)[c], (x)[c], (x)[c]};                                       \
+        if (rbf) {                                                                             \
+            const v4d d0 = xc - s0, d1 = xc - s1, d2 = xc - s2, d3 = xc - s3;                  \
+            a0 += d0 * d0;                                                                     \
+            a1 += d1 * d1;                                                                     \
+            a2 += d2 * d2;                                                                     \
+            a3 += d3 * d3;                                                                     \
+        } else {                                                                               \
+            a0 += xc * s0;                                                                     \
+            a1 += xc * s1;                                                                     \
+            a2 += xc * s2;                                                                     \
+            a3 += xc * s3;                                                                     \
+        }                                                                                      \
+    } while (0)
+
+#define BLOCK_TAIL(g, a0, a1, a2, a3)                                                           \
+    do {                                                                                       \
+        for (size_t k = 0; rbf && k < n_tail; k++) {                                           \
+            const double tk = tails[(g) * n_tail + k];                                         \
+            const v4d t = {tk, tk, tk, tk};                                                    \
+            a0 += t;                                                                           \
+            a1 += t;                                                                           \
+            a2 += t;                                                                           \
+            a3 += t;                                                                           \
+        }                                                                                      \
+        double *out = sums + (g) * n_sums + b * PF__SVM_BLOCK;                                 \
+        memcpy(out, &a0, sizeof a0);                                                           \
+        memcpy(out + 4, &a1, sizeof a1);                                                       \
+        memcpy(out + 8, &a2, sizeof a2);                                                       \
+        memcpy(out + 12, &a3, sizeof a3);                                                      \
+    } while (0)
+
+/* Inner sums of every SV block against `count` dense inputs (width columns each); a block
+ * stays in cache while every input uses it, and two inputs at a time share each load of it.
+ * sums[g * n_blocks * 16 + i] receives SV i's sum for input g. */
 PF__CLONES static void dense_sums(const double *dense, size_t n_blocks, size_t width,
-                                  const double *x, bool rbf, double head, const double *tail,
-                                  size_t n_tail, double *sums)
+                                  const double *columns, size_t count, bool rbf,
+                                  const double *heads, const double *tails, size_t n_tail,
+                                  double *sums)
 {
+    const size_t n_sums = n_blocks * PF__SVM_BLOCK;
     for (size_t b = 0; b < n_blocks; b++) {
-        const double *s = dense + b * width * PF__SVM_BLOCK;
-        const double init = rbf ? head : 0.0;
-        v4d a0 = {init, init, init, init}, a1 = a0, a2 = a0, a3 = a0;
-        if (rbf) {
+        const double *block = dense + b * width * PF__SVM_BLOCK;
+        size_t g = 0;
+        for (; g + 2 <= count; g += 2) {
+            const double *x = columns + g * width, *y = x + width;
+            const double hx = rbf ? heads[g] : 0.0, hy = rbf ? heads[g + 1] : 0.0;
+            v4d a0 = {hx, hx, hx, hx}, a1 = a0, a2 = a0, a3 = a0;
+            v4d b0 = {hy, hy, hy, hy}, b1 = b0, b2 = b0, b3 = b0;
+            const double *s = block;
             for (size_t c = 0; c < width; c++, s += PF__SVM_BLOCK) {
-                const v4d xc = {x[c], x[c], x[c], x[c]};
-                v4d d0 = xc - LOAD4D(s), d1 = xc - LOAD4D(s + 4);
-                v4d d2 = xc - LOAD4D(s + 8), d3 = xc - LOAD4D(s + 12);
-                a0 += d0 * d0;
-                a1 += d1 * d1;
-                a2 += d2 * d2;
-                a3 += d3 * d3;
+                const v4d s0 = LOAD4D(s), s1 = LOAD4D(s + 4), s2 = LOAD4D(s + 8), s3 = LOAD4D(s + 12);
+                BLOCK_CHAINS(x, a0, a1, a2, a3);
+                BLOCK_CHAINS(y, b0, b1, b2, b3);
             }
-            for (size_t k = 0; k < n_tail; k++) {
-                const v4d t = {tail[k], tail[k], tail[k], tail[k]};
-                a0 += t;
-                a1 += t;
-                a2 += t;
-                a3 += t;
-            }
-        } else {
-            for (size_t c = 0; c < width; c++, s += PF__SVM_BLOCK) {
-                const v4d xc = {x[c], x[c], x[c], x[c]};
-                a0 += xc * LOAD4D(s);
-                a1 += xc * LOAD4D(s + 4);
-                a2 += xc * LOAD4D(s + 8);
-                a3 += xc * LOAD4D(s + 12);
-            }
+            BLOCK_TAIL(g, a0, a1, a2, a3);
+            BLOCK_TAIL(g + 1, b0, b1, b2, b3);
         }
-        double *out = sums + b * PF__SVM_BLOCK;
-        memcpy(out, &a0, sizeof a0);
-        memcpy(out + 4, &a1, sizeof a1);
-        memcpy(out + 8, &a2, sizeof a2);
-        memcpy(out + 12, &a3, sizeof a3);
+        if (g < count) {
+            const double *x = columns + g * width;
+            const double hx = rbf ? heads[g] : 0.0;
+            v4d a0 = {hx, hx, hx, hx}, a1 = a0, a2 = a0, a3 = a0;
+            const double *s = block;
+            for (size_t c = 0; c < width; c++, s += PF__SVM_BLOCK) {
+                const v4d s0 = LOAD4D(s), s1 = LOAD4D(s + 4), s2 = LOAD4D(s + 8), s3 = LOAD4D(s + 12);
+                BLOCK_CHAINS(x, a0, a1, a2, a3);
+            }
+            BLOCK_TAIL(g, a0, a1, a2, a3);
+        }
     }
 }
 
@@ -914,8 +945,8 @@ static void kernel_values(const pf_svm_model *m, const struct input *in, bool fi
                 w->column[index - m->base] = v;
         }
         if (m->n_blocks)
-            dense_sums(m->dense, m->n_blocks, m->width, w->column, m->kernel == PF_SVM_RBF,
-                       head, w->tail, n_tail, w->kvalue);
+            dense_sums(m->dense, m->n_blocks, m->width, w->column, 1, m->kernel == PF_SVM_RBF,
+                       &head, w->tail, n_tail, w->kvalue);
         for (size_t i = 0; i < m->l; i++)
             w->kvalue[i] = finish_kernel(m, w->kvalue[i]);
         return;
@@ -1182,4 +1213,82 @@ enum pf_status pf_svm_predict_probability_dense(const pf_svm_model *model, const
 {
     const struct input in = dense_input(x, dim);
     return predict(model, &in, NULL, 0, prob, prob_len, label, PREDICT_PROBABILITY);
+}
+
+/* Inputs a batch shares each SV block among (their columns and sums stay in cache too). */
+#define BATCH_GROUP 8
+
+enum pf_status pf_svm_predict_values_dense_batch(const pf_svm_model *m, const double *x,
+                                                 size_t n, size_t dim, double *dec,
+                                                 size_t dec_len, double *labels)
+{
+    if (!m)
+        return PF_ERR_NULL;
+    const size_t n_dec = is_classifier(m->type) ? m->n_pairs : 1;
+    size_t cells, outputs;
+    if (!pf__mul_size(n, dim, &cells) || !pf__mul_size(n, n_dec, &outputs))
+        return PF_ERR_SIZE;
+    if ((cells && !x) || (outputs && !dec))
+        return PF_ERR_NULL;
+    if (dec_len < outputs)
+        return PF_ERR_SIZE;
+    for (size_t k = 0; k < cells; k++)
+        if (!isfinite(x[k]))
+            return PF_ERR_ARG;
+    if (n == 0)
+        return PF_OK;
+    struct workspace w;
+    enum pf_status status = workspace_new(m, dim, false, &w);
+    if (status != PF_OK)
+        return status;
+    const size_t n_tail = dim > (size_t)m->max_index ? dim - (size_t)m->max_index : 0;
+    const size_t n_sums = m->n_blocks * PF__SVM_BLOCK;
+    double *group = NULL;
+    if (m->use_dense) {
+        size_t per_input = m->width + n_tail + (n_sums > m->l ? n_sums : m->l) + 1, total;
+        if (!pf__mul_size(per_input, BATCH_GROUP, &total) ||
+            !(group = pf__malloc(total, sizeof *group))) {
+            free(w.block);
+            return PF_ERR_NOMEM;
+        }
+    }
+    double *result = labels ? labels : w.dec; /* a place for labels nobody asked for */
+    if (!dec)
+        dec = w.dec; /* no decision values at all (a one-class classifier): nothing lands */
+    for (size_t i0 = 0; i0 < n; i0 += BATCH_GROUP) {
+        const size_t count = n - i0 < BATCH_GROUP ? n - i0 : BATCH_GROUP;
+        if (!m->use_dense) {
+            for (size_t g = 0; g < count; g++) {
+                const struct input in = {NULL, dim, x + (i0 + g) * dim};
+                kernel_values(m, &in, true, &w);
+                result[labels ? i0 + g : 0] = decide(m, w.kvalue, dec + (i0 + g) * n_dec, w.votes);
+            }
+            continue;
+        }
+        double *columns = group, *tails = columns + BATCH_GROUP * m->width;
+        double *heads = tails + BATCH_GROUP * n_tail, *sums = heads + BATCH_GROUP;
+        memset(columns, 0, count * m->width * sizeof *columns);
+        for (size_t g = 0; g < count; g++) {
+            const double *v = x + (i0 + g) * dim;
+            heads[g] = 0.0; /* dense inputs have no feature 0 */
+            for (size_t j = 0; j < dim; j++) {
+                if (j + 1 > (size_t)m->max_index)
+                    tails[g * n_tail + (j - (size_t)m->max_index)] = v[j] * v[j];
+                else
+                    columns[g * m->width + (j + 1 - (size_t)m->base)] = v[j];
+            }
+        }
+        if (m->n_blocks)
+            dense_sums(m->dense, m->n_blocks, m->width, columns, count, m->kernel == PF_SVM_RBF,
+                       heads, tails, n_tail, sums);
+        for (size_t g = 0; g < count; g++) {
+            double *kvalue = sums + g * n_sums;
+            for (size_t i = 0; i < m->l; i++)
+                kvalue[i] = finish_kernel(m, kvalue[i]);
+            result[labels ? i0 + g : 0] = decide(m, kvalue, dec + (i0 + g) * n_dec, w.votes);
+        }
+    }
+    free(group);
+    free(w.block);
+    return PF_OK;
 }

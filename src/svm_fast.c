@@ -8,6 +8,17 @@
  * ordered by decreasing |coefficient| so that a prefix of them is the cascade's cheap first
  * stage. The exp() is a float polynomial, a few ulp from the true value.
  */
+/* Fast mode may fuse multiply-adds (exact mode, in svm.c, must not): on x86-64 with GCC the
+ * hot loop is also built for x86-64-v3 (AVX2 + FMA) and chosen at load time. */
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC optimize("fp-contract=fast")
+#endif
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && defined(__linux__)
+#define FAST_CLONES __attribute__((target_clones("arch=x86-64-v3", "default")))
+#else
+#define FAST_CLONES
+#endif
+
 #include <float.h>
 #include <math.h>
 #include <stdlib.h>
@@ -15,7 +26,9 @@
 
 #include "svm.h"
 
+#ifndef TILE
 #define TILE 4 /* inputs a tile: 4 x 2 accumulators fit any target's registers */
+#endif
 
 struct pf__svm_fast {
     size_t l, n_blocks, dim;  /* dim: features 1..dim are the matrix columns */
@@ -188,10 +201,9 @@ typedef int v8i __attribute__((vector_size(8 * sizeof(int))));
 #define LOAD8(p) (*(const v8_unaligned *)(p))
 #define ALWAYS_INLINE static inline __attribute__((always_inline))
 
-ALWAYS_INLINE v8 splat(float s)
-{
-    return (v8){s, s, s, s, s, s, s, s};
-}
+/* No helper below builds a vector from a scalar: GCC lowers such a constructor before it is
+ * inlined into the AVX2 clone and makes a slow insert chain of it, while a scalar operand in
+ * vector arithmetic becomes one broadcast. */
 
 ALWAYS_INLINE v8 select8(v8i mask, v8 a, v8 b)
 {
@@ -208,19 +220,19 @@ ALWAYS_INLINE float sum8(v8 v)
  * clamped to [-87, 88], where 2^n stays a normal float. */
 ALWAYS_INLINE v8 exp8(v8 t)
 {
-    t = select8(t < splat(-87.0f), splat(-87.0f), t);
-    t = select8(t > splat(88.0f), splat(88.0f), t);
-    const v8 shifter = splat(12582912.0f); /* 1.5 * 2^23: adding it rounds to an integer */
-    const v8 n = (t * splat(1.44269504f) + shifter) - shifter;
-    const v8 f = (t - n * splat(0.693359375f)) + n * splat(2.12194440e-4f);
-    v8 p = splat(1.0f / 5040);
-    p = p * f + splat(1.0f / 720);
-    p = p * f + splat(1.0f / 120);
-    p = p * f + splat(1.0f / 24);
-    p = p * f + splat(1.0f / 6);
-    p = p * f + splat(0.5f);
-    p = p * f + splat(1.0f);
-    p = p * f + splat(1.0f);
+    const v8 zero = {0};
+    t = select8(t < -87.0f, zero - 87.0f, t);
+    t = select8(t > 88.0f, zero + 88.0f, t);
+    const float shifter = 12582912.0f; /* 1.5 * 2^23: adding it rounds to an integer */
+    const v8 n = (t * 1.44269504f + shifter) - shifter;
+    const v8 f = (t - n * 0.693359375f) + n * 2.12194440e-4f;
+    v8 p = f * (1.0f / 5040) + 1.0f / 720;
+    p = p * f + 1.0f / 120;
+    p = p * f + 1.0f / 24;
+    p = p * f + 1.0f / 6;
+    p = p * f + 0.5f;
+    p = p * f + 1.0f;
+    p = p * f + 1.0f;
     const v8i bits = (__builtin_convertvector(n, v8i) + 127) << 23;
     return p * (v8)bits;
 }
@@ -228,7 +240,7 @@ ALWAYS_INLINE v8 exp8(v8 t)
 /* libsvm's powi, lane by lane. */
 ALWAYS_INLINE v8 powi8(v8 base, int times)
 {
-    v8 tmp = base, ret = splat(1.0f);
+    v8 tmp = base, ret = base * 0.0f + 1.0f;
     for (int t = times; t > 0; t /= 2) {
         if (t % 2 == 1)
             ret *= tmp;
@@ -242,15 +254,15 @@ ALWAYS_INLINE v8 kernel8(const struct pf__svm_fast *f, v8 dot, float x_norm, v8 
 {
     switch (f->kernel) {
     case PF_SVM_RBF: {
-        v8 d2 = (splat(x_norm) + s_norm) - splat(2.0f) * dot;
-        d2 = select8(d2 < splat(0.0f), splat(0.0f), d2); /* cancellation can dip below 0 */
-        return exp8(splat(-f->gamma) * d2);
+        v8 d2 = (s_norm + x_norm) - dot * 2.0f;
+        d2 = select8(d2 < 0.0f, d2 * 0.0f, d2); /* cancellation can dip below 0 */
+        return exp8(d2 * -f->gamma);
     }
     case PF_SVM_POLY:
-        return powi8(splat(f->gamma) * dot + splat(f->coef0), f->degree);
+        return powi8(dot * f->gamma + f->coef0, f->degree);
     case PF_SVM_SIGMOID: {
-        const v8 e = exp8(splat(2.0f) * (splat(f->gamma) * dot + splat(f->coef0)));
-        return splat(1.0f) - splat(2.0f) / (e + splat(1.0f)); /* tanh */
+        const v8 e = exp8((dot * f->gamma + f->coef0) * 2.0f);
+        return 1.0f - 2.0f / (e + 1.0f); /* tanh */
     }
     default:
         return dot;
@@ -259,7 +271,7 @@ ALWAYS_INLINE v8 kernel8(const struct pf__svm_fast *f, v8 dot, float x_norm, v8 
 
 ALWAYS_INLINE float norm2(const float *x, size_t dim)
 {
-    v8 a = splat(0.0f), b = a;
+    v8 a = {0}, b = {0};
     size_t j = 0;
     for (; j + 16 <= dim; j += 16) {
         const v8 u = LOAD8(x + j), v = LOAD8(x + j + 8);
@@ -273,7 +285,7 @@ ALWAYS_INLINE float norm2(const float *x, size_t dim)
 }
 
 /* Decision values of n inputs from the first n_use sorted SVs, TILE inputs at a time. */
-PF__CLONES static void fast_batch(const struct pf__svm_fast *f, size_t n_use, const float *x,
+FAST_CLONES static void fast_batch(const struct pf__svm_fast *f, size_t n_use, const float *x,
                                   size_t n, size_t dim, float *dec)
 {
     const size_t d = dim < f->dim ? dim : f->dim;
@@ -292,18 +304,17 @@ PF__CLONES static void fast_batch(const struct pf__svm_fast *f, size_t n_use, co
                     dec[(i0 + r) * f->n_dec + p] = -f->rho[p];
         v8 total[TILE][2];
         for (size_t r = 0; r < TILE; r++)
-            total[r][0] = total[r][1] = splat(0.0f);
+            total[r][0] = total[r][1] = (v8){0};
         for (size_t b = 0; b < n_blocks; b++) {
             const float *s = f->sv + b * f->dim * PF__SVM_BLOCK;
             v8 acc[TILE][2];
             for (size_t r = 0; r < TILE; r++)
-                acc[r][0] = acc[r][1] = splat(0.0f);
+                acc[r][0] = acc[r][1] = (v8){0};
             for (size_t j = 0; j < d; j++, s += PF__SVM_BLOCK) {
                 const v8 s0 = LOAD8(s), s1 = LOAD8(s + 8);
                 for (size_t r = 0; r < TILE; r++) {
-                    const v8 xj = splat(row[r][j]);
-                    acc[r][0] += xj * s0;
-                    acc[r][1] += xj * s1;
+                    acc[r][0] += row[r][j] * s0;
+                    acc[r][1] += row[r][j] * s1;
                 }
             }
             const size_t lanes = n_use - b * PF__SVM_BLOCK < PF__SVM_BLOCK

@@ -274,6 +274,43 @@ static void expect_same_file(const pair_of_models *m)
     free(text);
 }
 
+/* The batch call on rows (feature 0 dropped, as dense input has none) in dense_dim columns,
+ * against libsvm row by row. */
+static void expect_batch_identical(const pair_of_models *m, struct svm_node *const *rows,
+                                   size_t n, size_t dense_dim)
+{
+    const size_t n_dec = m->info.n_decision_values;
+    double *x = calloc(n * dense_dim + 1, sizeof *x), *dec = malloc((n * n_dec + 1) * sizeof *dec);
+    double *labels = malloc(n * sizeof *labels), *dec2 = malloc((n * n_dec + 1) * sizeof *dec2);
+    struct svm_node *row = malloc((dense_dim + 1) * sizeof *row);
+    assert_true(x && dec && labels && dec2 && row);
+    for (size_t i = 0; i < n; i++)
+        for (const struct svm_node *p = rows[i]; p->index != -1; p++)
+            if (p->index >= 1 && (size_t)p->index <= dense_dim)
+                x[i * dense_dim + p->index - 1] = p->value;
+    assert_int_equal(pf_svm_predict_values_dense_batch(m->pf, x, n, dense_dim, dec, n * n_dec,
+                                                       labels), PF_OK);
+    assert_int_equal(pf_svm_predict_values_dense_batch(m->pf, x, n, dense_dim, dec2, n * n_dec,
+                                                       NULL), PF_OK);
+    assert_memory_equal(dec, dec2, n * n_dec * sizeof *dec);
+    for (size_t i = 0; i < n; i++) {
+        size_t k = 0;
+        for (size_t j = 0; j < dense_dim; j++)
+            if (x[i * dense_dim + j] != 0)
+                row[k++] = (struct svm_node){(int)j + 1, x[i * dense_dim + j]};
+        row[k].index = -1;
+        double ref[64];
+        const double label = svm_predict_values(m->ref, row, ref);
+        assert_memory_equal(ref, dec + i * n_dec, n_dec * sizeof(double));
+        assert_memory_equal(&label, &labels[i], sizeof label);
+    }
+    free(x);
+    free(dec);
+    free(dec2);
+    free(labels);
+    free(row);
+}
+
 /* One configuration: train, save, load both ways, compare on held-out and edge inputs. */
 static void check_configuration(enum task task, int svm_type, int kernel, int n_classes,
                                 int probability, int first_index)
@@ -307,6 +344,10 @@ static void check_configuration(enum task task, int svm_type, int kernel, int n_
     for (size_t i = 0; i < 10; i++)
         expect_identical(&m, train.x[i], dim + (size_t)first_index);
     expect_identical_on_edges(&m, dim);
+    /* batches of odd sizes, inputs shorter and longer than the model */
+    expect_batch_identical(&m, test.x, 13, dim + 3);
+    expect_batch_identical(&m, test.x + 13, 1, dim);
+    expect_batch_identical(&m, test.x + 14, 8, dim - 2);
     expect_same_file(&m);
     release(&m);
     dataset_free(&train);
@@ -387,6 +428,7 @@ static void test_exact_sparse_model(void **state)
             expect_identical(&m, x, 0);
             expect_identical(&m, rows[i], 0);
         }
+        expect_batch_identical(&m, rows, 9, 20000);
         expect_same_file(&m);
         release(&m);
         free(pool);
@@ -1081,6 +1123,19 @@ static void test_bad_calls(void **state)
     dec = label = 99;
     assert_int_equal(pf_svm_predict_values_dense(m, dense, 4, &dec, 1, &label), PF_ERR_ARG);
     assert_true(dec == 99 && label == 99);
+
+    double batch[8] = {0.5, 0, 1, 0, 0.5, 0, 1, NAN}, bdec[2] = {99, 99}, blabel[2] = {99, 99};
+    assert_int_equal(pf_svm_predict_values_dense_batch(NULL, batch, 2, 4, bdec, 2, blabel),
+                     PF_ERR_NULL);
+    assert_int_equal(pf_svm_predict_values_dense_batch(m, NULL, 2, 4, bdec, 2, blabel), PF_ERR_NULL);
+    assert_int_equal(pf_svm_predict_values_dense_batch(m, batch, 2, 4, NULL, 2, blabel), PF_ERR_NULL);
+    assert_int_equal(pf_svm_predict_values_dense_batch(m, batch, 2, 4, bdec, 1, blabel), PF_ERR_SIZE);
+    assert_int_equal(pf_svm_predict_values_dense_batch(m, batch, SIZE_MAX / 2, 4, bdec, 2, blabel),
+                     PF_ERR_SIZE);
+    assert_int_equal(pf_svm_predict_values_dense_batch(m, batch, 2, 4, bdec, 2, blabel), PF_ERR_ARG);
+    assert_true(bdec[0] == 99 && bdec[1] == 99 && blabel[0] == 99 && blabel[1] == 99);
+    assert_int_equal(pf_svm_predict_values_dense_batch(m, batch, 1, 4, bdec, 1, blabel), PF_OK);
+    assert_int_equal(pf_svm_predict_values_dense_batch(m, NULL, 0, 4, NULL, 0, NULL), PF_OK);
 
     float xf[8] = {0.5f, 0, 1, 0, 0.5f, 0, 1, NAN}, out[2] = {99, 99};
     assert_int_equal(pf_svm_fast_decision(NULL, xf, 2, 4, out, 2), PF_ERR_NULL);
