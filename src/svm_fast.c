@@ -189,9 +189,9 @@ enum pf_status pf__svm_fast_new(const pf_svm_model *m, struct pf__svm_fast **out
 
 /* ---- the kernels in float vectors --------------------------------------------------------- */
 
-/* The helpers below take and return vectors but are always inlined, so the ABI GCC warns
- * about (32-byte vectors without AVX) is never used. */
-#if defined(__GNUC__) && !defined(__clang__)
+/* The helpers below take and return vectors but are always inlined, so the ABI GCC and clang
+ * warn about (32-byte vectors without AVX) is never used. */
+#if defined(__GNUC__)
 #pragma GCC diagnostic ignored "-Wpsabi"
 #endif
 
