@@ -276,9 +276,11 @@ static enum pf_status parse_header(struct cursor *c, pf_svm_model *m)
             if (key == KEY_NR_CLASS) {
                 m->nr_class = (size_t)iv;
                 /* rho must list n_pairs numbers: refuse what the text cannot hold. */
-                if (m->nr_class > (size_t)(c->end - c->p) + 2)
+                size_t twice_pairs;
+                if (m->nr_class > (size_t)(c->end - c->p) + 2 ||
+                    !pf__mul_size(m->nr_class, m->nr_class - 1, &twice_pairs))
                     return PF_ERR_PARSE;
-                m->n_pairs = m->nr_class * (m->nr_class - 1) / 2;
+                m->n_pairs = twice_pairs / 2;
             } else
                 m->l = (size_t)iv;
             break;
@@ -315,9 +317,9 @@ static enum pf_status parse_header(struct cursor *c, pf_svm_model *m)
     if (m->nsv) {
         size_t total = 0;
         for (size_t i = 0; i < m->nr_class; i++) {
-            if (m->nsv[i] < 0)
+            if (m->nsv[i] < 0 || (size_t)m->nsv[i] > m->l - total)
                 return PF_ERR_PARSE;
-            total += (size_t)m->nsv[i]; /* no overflow: nr_class and each count are bounded */
+            total += (size_t)m->nsv[i];
         }
         if (total != m->l)
             return PF_ERR_PARSE;

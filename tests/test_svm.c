@@ -850,6 +850,8 @@ static void test_format_hostile(void **state)
         {"nr_sv", "nr_sv 3 0\n", PF_OK},
         {"nr_sv", "nr_sv 2 2\n", PF_ERR_PARSE},
         {"nr_sv", "nr_sv 4 -1\n", PF_ERR_PARSE},
+        {"nr_sv", "nr_sv 2147483647 2147483647\n", PF_ERR_PARSE},
+        {"nr_sv", "nr_sv 2147483647 -2147483644\n", PF_ERR_PARSE},
         {"nr_sv", NULL, PF_ERR_PARSE},
         {"nr_sv", "nr_sv 2 1\nnr_sv 2 1\n", PF_ERR_PARSE}, /* twice */
         {"nr_sv", "nr_sv 2 1\nweights 1 1\n", PF_ERR_PARSE},

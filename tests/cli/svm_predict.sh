@@ -81,6 +81,25 @@ same "" two.test "$tmp/missing.model" no
 printf 'svm_type c_svc\nkernel_type rbf\n' > "$tmp/truncated.model"
 same "" two.test "$tmp/truncated.model" no
 
+# libsvm 3.37's one-class probabilities: Debian's tool cannot read the file, so compare it on
+# the file without its marks line, then check 3.37's layout for -b 1 ("label normal outlier",
+# then the label and the two probabilities, which add up to 1).
+model337=$(dirname "$0")/../data/svm/one_class_3.37.model
+awk 'BEGIN { srand(5); for (i = 0; i < 50; i++)
+    printf "1 1:%.4f 2:%.4f 3:%.4f\n", 2.4 * rand() - 1.2, 2.4 * rand() - 1.2, 2 * rand() - 1 }' > "$tmp/oc.test"
+grep -v '^prob_density_marks' "$model337" > "$tmp/oc324.model"
+/usr/bin/svm-predict "$tmp/oc.test" "$tmp/oc324.model" "$tmp/ref.out" > "$tmp/ref.stdout"
+"$tool" svm-predict "$tmp/oc.test" "$model337" "$tmp/pf.out" > "$tmp/pf.stdout"
+cmp "$tmp/ref.out" "$tmp/pf.out"
+grep -q "Model supports probability estimates, but disabled in prediction." "$tmp/pf.stdout"
+"$tool" svm-predict -b 1 "$tmp/oc.test" "$model337" "$tmp/pf.out" > /dev/null
+test "$(head -1 "$tmp/pf.out")" = "label normal outlier"
+test "$(wc -l < "$tmp/pf.out")" -eq 51
+tail -n +2 "$tmp/pf.out" | cut -d' ' -f1 > "$tmp/pf.labels"
+cmp "$tmp/pf.labels" "$tmp/ref.out"
+awk 'NR > 1 { s = $2 + $3; if (s < 0.999999 || s > 1.000001 || NF != 3) exit 1 }' "$tmp/pf.out"
+test "$(tail -n +2 "$tmp/pf.out" | cut -d' ' -f2 | sort -u | wc -l)" -ge 4
+
 set +e
 "$tool" svm-predict "$tmp/two.test" "$model" >/dev/null 2>&1; test $? -eq 1 || exit 1
 "$tool" svm-predict "$tmp/two.test" "$tmp/missing.model" "$tmp/o" >/dev/null 2>"$tmp/err"
