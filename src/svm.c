@@ -898,7 +898,9 @@ static enum pf_status workspace_new(const pf_svm_model *m, size_t n_input, bool 
         return PF_ERR_NOMEM;
     const size_t n_sums = m->n_blocks * PF__SVM_BLOCK;
     /* doubles: kvalue, column, tail, dec, pairwise, q, qp, prob */
-    size_t counts[8] = {n_sums > m->l ? n_sums : m->l, m->width, n_input, m->n_pairs + 1,
+    /* only the dense path needs the input as columns: a sparse model's width can be INT_MAX */
+    size_t counts[8] = {n_sums > m->l ? n_sums : m->l, m->use_dense ? m->width : 0, n_input,
+                        m->n_pairs + 1,
                         kk, kk, probability ? k : 0, probability ? k : 0};
     size_t total = 0;
     for (int i = 0; i < 8; i++) {

@@ -13,6 +13,8 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <libsvm/svm.h>
@@ -1008,7 +1010,40 @@ static void test_format_mutations(void **state)
     dataset_free(&train);
 }
 
-/* Inputs the fuzzer found troublesome, kept as files: each must give a clear status. */
+/* One fuzz regression file: a clear status, and if it loads, every prediction works. 0 if so. */
+static int check_regression_file(const char *path)
+{
+    pf_svm_model *m;
+    enum pf_status status = pf_svm_load_file(path, &m);
+    if (status != PF_OK)
+        return !(status == PF_ERR_PARSE || status == PF_ERR_UNSUPPORTED) || m != NULL;
+    pf_svm_info info;
+    pf_svm_get_info(m, &info);
+    int bad = 0;
+    pf_svm_node x[] = {{1, 0.5}, {3, -0.25}};
+    double dense[3] = {0.5, 0, -0.25}, label, dec[64];
+    bad |= pf_svm_predict(m, x, 2, &label) != PF_OK;
+    if (info.n_decision_values <= 64) {
+        bad |= pf_svm_predict_values_dense(m, dense, 3, dec, 64, &label) != PF_OK;
+        bad |= pf_svm_predict_values_dense_batch(m, dense, 1, 3, dec, 64, &label) != PF_OK;
+        if (info.fast_available) {
+            float xf[3] = {0.5f, 0, -0.25f}, fdec[64];
+            bad |= pf_svm_fast_decision(m, xf, 1, 3, fdec, 64) != PF_OK;
+        }
+    }
+    pf_svm_free(m);
+    return bad;
+}
+
+#if defined(__SANITIZE_ADDRESS__)
+#define ADDRESS_LIMIT 0 /* AddressSanitizer reserves terabytes of shadow: no limit */
+#else
+#define ADDRESS_LIMIT ((rlim_t)1 << 30)
+#endif
+
+/* Inputs the fuzzer found troublesome, kept as files (tests/data/svm/fuzz-*): each must give
+ * a clear status and, if it loads, predict. Each runs in a child process limited to 1 GB of
+ * address space, as the fuzzer's memory limit was what they broke. */
 static void test_format_fuzz_regressions(void **state)
 {
     (void)state;
@@ -1021,22 +1056,20 @@ static void test_format_fuzz_regressions(void **state)
             continue;
         char path[512];
         snprintf(path, sizeof path, "%s/%s", SVM_DATA_DIR, e->d_name);
-        pf_svm_model *m;
-        enum pf_status status = pf_svm_load_file(path, &m);
-        assert_true(status == PF_OK || status == PF_ERR_PARSE || status == PF_ERR_UNSUPPORTED);
-        if (status == PF_OK) {
-            pf_svm_info info;
-            pf_svm_get_info(m, &info);
-            pf_svm_node x[] = {{1, 0.5}};
-            double label;
-            assert_int_equal(pf_svm_predict(m, x, 1, &label), PF_OK);
-            if (info.fast_available) {
-                float xf[3] = {0.5f, 0.25f, -1}, dec[64];
-                if (info.n_decision_values <= 21)
-                    assert_int_equal(pf_svm_fast_decision(m, xf, 1, 3, dec, 64), PF_OK);
+        pid_t child = fork();
+        assert_true(child >= 0);
+        if (child == 0) {
+            if (ADDRESS_LIMIT) {
+                struct rlimit limit = {ADDRESS_LIMIT, ADDRESS_LIMIT};
+                setrlimit(RLIMIT_AS, &limit);
             }
+            _exit(check_regression_file(path));
         }
-        pf_svm_free(m);
+        int wstatus;
+        assert_int_equal(waitpid(child, &wstatus, 0), child);
+        if (!WIFEXITED(wstatus) || WEXITSTATUS(wstatus) != 0)
+            print_error("fuzz regression %s failed\n", e->d_name);
+        assert_true(WIFEXITED(wstatus) && WEXITSTATUS(wstatus) == 0);
         files++;
     }
     closedir(dir);
