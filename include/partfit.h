@@ -529,6 +529,113 @@ PF_API enum pf_status pf_heatmap_candidates(const pf_image *heatmap,
                                             const pf_candidate_params *params,
                                             pf_candidate *out, size_t capacity, size_t *count);
 
+/* ---- synthetic scenes -------------------------------------------------------------------- */
+
+/*
+ * pf_synth_render() draws a photo-like scene of boxes and cubes with its ground truth, the same
+ * for a seed on every platform (the corners and flags exactly; pixels up to the C library's
+ * sin/exp/pow, which only shading and textures use).
+ *
+ * The scene: a camera with perspective of random strength (focal length between min_focal and
+ * max_focal times the image's shorter side) looks at boxes under true 3D rotations (half of
+ * them resting on a surface the camera looks down at, turned about its normal, the others at
+ * any angle) chosen so that three faces show, none nearly edge-on (a generic view). Rubik-like
+ * cubes (a 2x2 to 5x5
+ * grid of rounded stickers on black, white or grey plastic, solved or scrambled, some with a
+ * logo) and boxes of other proportions and finishes (paint, cardboard with print, wood, noise,
+ * stripes), shaded by Lambert's law under a random directional light plus sky and ambient light,
+ * with gloss, rounded edges and corners, dark edge lines on some; soft shadows; backgrounds of
+ * wood, fabric, tiles, walls and gradients, with clutter (polygons, hexagons that are not cubes,
+ * boxes showing one or two faces, lines, ellipses, print); occluders in front (hands, pens,
+ * blobs); depth of field, blur, sensor noise, a colour cast, vignetting and JPEG's 8x8 block
+ * compression.
+ *
+ * Scene kinds: PF_SYNTH_CUBE has min_cubes..max_cubes boxes; PF_SYNTH_EMPTY none; and
+ * PF_SYNTH_IMPOSSIBLE one or two cube-like figures (three shaded quads around a front vertex)
+ * whose corners are moved so that no box projects to them: the three edges of each direction
+ * are far from meeting in one vanishing point, whichever way the outline is read. They are
+ * reported with is_cube = 0 and must not count as cubes.
+ *
+ * Corner order, for every object: corners[0] is the front vertex, where the three visible
+ * faces meet; corners[1..6] are the outline counter-clockwise as the image is seen (y down,
+ * so the shoelace sum of x[i] y[i+1] - x[i+1] y[i] is negative). The odd ones, 1, 3 and 5, are
+ * the ends of the three edges from the front vertex, 2, 4 and 6 the far corners of the faces,
+ * and corner 1 is the topmost of 1, 3, 5 (the smallest y; the smaller x on a tie). Pixel
+ * coordinates have their origin at the centre of the top-left pixel. A corner is visible when
+ * it lies in the image (0 <= x <= width - 1, 0 <= y <= height - 1) and no occluder or nearer
+ * box covers it; hidden corners keep their projected positions.
+ */
+#define PF_SYNTH_MAX_OBJECTS 8
+#define PF_SYNTH_MAX_SIDE 4096
+
+enum pf_synth_kind {
+    PF_SYNTH_CUBE = 0,
+    PF_SYNTH_EMPTY = 1,
+    PF_SYNTH_IMPOSSIBLE = 2
+};
+
+/* Effects (pf_synth_params.effects); what is off is left out. */
+#define PF_SYNTH_TEXTURES  0x001u /* face and background textures (else flat colours) */
+#define PF_SYNTH_SHADOWS   0x002u /* soft shadows of the boxes */
+#define PF_SYNTH_BEVELS    0x004u /* rounded edges and corners */
+#define PF_SYNTH_EDGES     0x008u /* dark edge lines on some boxes */
+#define PF_SYNTH_CLUTTER   0x010u /* background shapes, lines, other boxes, hexagons */
+#define PF_SYNTH_OCCLUDERS 0x020u /* hands, pens and blobs in front */
+#define PF_SYNTH_BLUR      0x040u /* depth of field and lens blur */
+#define PF_SYNTH_NOISE     0x080u /* sensor noise, colour cast, vignetting */
+#define PF_SYNTH_JPEG      0x100u /* JPEG-like 8x8 block compression */
+#define PF_SYNTH_ALL       0x1ffu
+
+typedef struct pf_synth_params {
+    size_t width, height;       /* 16..PF_SYNTH_MAX_SIDE; default 640 x 480 */
+    int min_cubes, max_cubes;   /* boxes in a cube scene, 1 <= min <= max <= 8; default 1, 3 */
+    double p_empty;             /* chance of an empty scene; default 0.1 */
+    double p_impossible;        /* chance of an impossible scene; default 0.1 (sum <= 1) */
+    double min_size, max_size;  /* a box's size (longest distance between two of its 7
+                                   corners) over the image's shorter side, 0.05..1.5;
+                                   default 0.15, 0.6, smaller sizes more often */
+    double min_focal, max_focal;/* focal length over the shorter side, 0.5..50 (small: strong
+                                   perspective); default 0.9, 6 */
+    double p_cut;               /* chance a box straddles the frame's edge; default 0.15 */
+    double p_rubik;             /* chance a box is a Rubik-like cube; default 0.6 */
+    double max_aspect;          /* other boxes: longest side over shortest, 1..4; default 2.5 */
+    unsigned effects;           /* PF_SYNTH_* bits; default PF_SYNTH_ALL */
+} pf_synth_params;
+
+typedef struct pf_synth_object {
+    int is_cube;                /* 1 a box; 0 an impossible figure */
+    double corners[7][2];       /* in the order above */
+    unsigned char visible[7];
+    double size;                /* longest distance between two of the 7 corners, pixels */
+    double box[4];              /* x, y, width, height: the corners' bounds within the image */
+} pf_synth_object;
+
+typedef struct pf_synth_truth {
+    enum pf_synth_kind kind;
+    size_t n_objects;
+    pf_synth_object objects[PF_SYNTH_MAX_OBJECTS];
+} pf_synth_truth;
+
+PF_API void pf_synth_params_default(pf_synth_params *params);
+
+/* Renders the scene of a seed into the caller's pixels (PF_GRAY8, PF_RGB8 or PF_RGBA8 with
+ * alpha 255; stride in bytes, at least width * bytes a pixel; height * stride bytes written)
+ * and its ground truth into *truth. PF_ERR_ARG for parameters out of range or NaN, PF_ERR_FORMAT,
+ * PF_ERR_SIZE, PF_ERR_NOMEM (it needs about 24 bytes a pixel while it works). */
+PF_API enum pf_status pf_synth_render(const pf_synth_params *params, uint64_t seed,
+                                      enum pf_pixel_format format, void *pixels, size_t stride,
+                                      pf_synth_truth *truth);
+
+/* "cube", "empty", "impossible"; "unknown" otherwise. */
+PF_API const char *pf_synth_kind_name(enum pf_synth_kind kind);
+
+/* Appends a scene to a set of annotations: an image (file, size, the kind's name) with one
+ * object a truth object, labelled "cube" or "impossible", its box and its 7 corners as parts
+ * (hidden ones with visible 0). */
+PF_API enum pf_status pf_synth_annotate(const pf_synth_truth *truth, const char *file,
+                                        size_t width, size_t height,
+                                        pf_annotations *annotations);
+
 #ifdef __cplusplus
 }
 #endif

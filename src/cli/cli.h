@@ -17,6 +17,7 @@ typedef int (*pf_cli_command)(int argc, char **argv);
 int cmd_masks(int argc, char **argv);
 int cmd_features(int argc, char **argv);
 int cmd_svm_predict(int argc, char **argv); /* cmd_svm_predict.c */
+int cmd_synth(int argc, char **argv);       /* cmd_synth.c */
 
 /* An 8-bit image owned by the tool (interleaved, channels 1, 3 or 4; RGB order). */
 typedef struct cli_image {

@@ -10,6 +10,7 @@ static const struct {
     pf_cli_command run;
     const char *summary;
 } commands[] = {
+    {"synth", cmd_synth, "synthetic scenes and their ground truth: synth --n N --seed S --out DIR"},
     {"masks", cmd_masks, "draw the feature bank's masks: masks [--out masks.png] [feature options]"},
     {"features", cmd_features, "print one pixel's descriptor: features IMAGE --at X,Y"},
     {"svm-predict", cmd_svm_predict,
