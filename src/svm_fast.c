@@ -189,12 +189,6 @@ enum pf_status pf__svm_fast_new(const pf_svm_model *m, struct pf__svm_fast **out
 
 /* ---- the kernels in float vectors --------------------------------------------------------- */
 
-/* The helpers below take and return vectors but are always inlined, so the ABI GCC and clang
- * warn about (32-byte vectors without AVX) is never used. */
-#if defined(__GNUC__)
-#pragma GCC diagnostic ignored "-Wpsabi"
-#endif
-
 typedef float v8 __attribute__((vector_size(8 * sizeof(float))));
 typedef float v8_unaligned __attribute__((vector_size(8 * sizeof(float)), aligned(4), may_alias));
 typedef int v8i __attribute__((vector_size(8 * sizeof(int))));
@@ -205,24 +199,20 @@ typedef int v8i __attribute__((vector_size(8 * sizeof(int))));
  * inlined into the AVX2 clone and makes a slow insert chain of it, while a scalar operand in
  * vector arithmetic becomes one broadcast. */
 
-ALWAYS_INLINE v8 select8(v8i mask, v8 a, v8 b)
-{
-    return (v8)(((v8i)a & mask) | ((v8i)b & ~mask));
-}
+/* Helpers pass vectors by pointer, never by value: GCC notes an ABI change for by-value
+ * 32-byte vectors on targets without AVX, however inlined. */
+#define SELECT8(mask, a, b) ((v8)(((v8i)(a) & (mask)) | ((v8i)(b) & ~(mask))))
+#define SUM8(v) ((((v)[0] + (v)[4]) + ((v)[1] + (v)[5])) + (((v)[2] + (v)[6]) + ((v)[3] + (v)[7])))
 
-ALWAYS_INLINE float sum8(v8 v)
-{
-    return ((v[0] + v[4]) + (v[1] + v[5])) + ((v[2] + v[6]) + (v[3] + v[7]));
-}
-
-/* e^t: t = n ln2 + f with |f| <= ln2 / 2 (ln2 in two parts so n ln2 is nearly exact), e^f by
- * its Taylor series to degree 7 (truncation below 1e-8), 2^n from the exponent bits. t is
- * clamped to [-87, 88], where 2^n stays a normal float. */
-ALWAYS_INLINE v8 exp8(v8 t)
+/* e^t in place: t = n ln2 + f with |f| <= ln2 / 2 (ln2 in two parts so n ln2 is nearly
+ * exact), e^f by its Taylor series to degree 7 (truncation below 1e-8), 2^n from the exponent
+ * bits. t is clamped to [-87, 88], where 2^n stays a normal float. */
+ALWAYS_INLINE void exp8(v8 *value)
 {
     const v8 zero = {0};
-    t = select8(t < -87.0f, zero - 87.0f, t);
-    t = select8(t > 88.0f, zero + 88.0f, t);
+    v8 t = *value;
+    t = SELECT8(t < -87.0f, zero - 87.0f, t);
+    t = SELECT8(t > 88.0f, zero + 88.0f, t);
     const float shifter = 12582912.0f; /* 1.5 * 2^23: adding it rounds to an integer */
     const v8 n = (t * 1.44269504f + shifter) - shifter;
     const v8 f = (t - n * 0.693359375f) + n * 2.12194440e-4f;
@@ -234,38 +224,46 @@ ALWAYS_INLINE v8 exp8(v8 t)
     p = p * f + 1.0f;
     p = p * f + 1.0f;
     const v8i bits = (__builtin_convertvector(n, v8i) + 127) << 23;
-    return p * (v8)bits;
+    *value = p * (v8)bits;
 }
 
-/* libsvm's powi, lane by lane. */
-ALWAYS_INLINE v8 powi8(v8 base, int times)
+/* libsvm's powi, lane by lane, in place. */
+ALWAYS_INLINE void powi8(v8 *value, int times)
 {
-    v8 tmp = base, ret = base * 0.0f + 1.0f;
+    v8 tmp = *value, ret = tmp * 0.0f + 1.0f;
     for (int t = times; t > 0; t /= 2) {
         if (t % 2 == 1)
             ret *= tmp;
         tmp = tmp * tmp;
     }
-    return ret;
+    *value = ret;
 }
 
-/* Kernel values from dot products (and, for RBF, the norms). */
-ALWAYS_INLINE v8 kernel8(const struct pf__svm_fast *f, v8 dot, float x_norm, v8 s_norm)
+/* Kernel values in place of the dot products (RBF also needs the norms). */
+ALWAYS_INLINE void kernel8(const struct pf__svm_fast *f, v8 *value, float x_norm,
+                           const float *s_norms)
 {
+    const v8 dot = *value;
     switch (f->kernel) {
     case PF_SVM_RBF: {
-        v8 d2 = (s_norm + x_norm) - dot * 2.0f;
-        d2 = select8(d2 < 0.0f, d2 * 0.0f, d2); /* cancellation can dip below 0 */
-        return exp8(d2 * -f->gamma);
+        v8 d2 = (LOAD8(s_norms) + x_norm) - dot * 2.0f;
+        d2 = SELECT8(d2 < 0.0f, d2 * 0.0f, d2); /* cancellation can dip below 0 */
+        *value = d2 * -f->gamma;
+        exp8(value);
+        break;
     }
     case PF_SVM_POLY:
-        return powi8(dot * f->gamma + f->coef0, f->degree);
+        *value = dot * f->gamma + f->coef0;
+        powi8(value, f->degree);
+        break;
     case PF_SVM_SIGMOID: {
-        const v8 e = exp8((dot * f->gamma + f->coef0) * 2.0f);
-        return 1.0f - 2.0f / (e + 1.0f); /* tanh */
+        v8 e = (dot * f->gamma + f->coef0) * 2.0f;
+        exp8(&e);
+        *value = 1.0f - 2.0f / (e + 1.0f); /* tanh */
+        break;
     }
     default:
-        return dot;
+        break;
     }
 }
 
@@ -278,7 +276,8 @@ ALWAYS_INLINE float norm2(const float *x, size_t dim)
         a += u * u;
         b += v * v;
     }
-    float s = sum8(a + b);
+    const v8 ab = a + b;
+    float s = SUM8(ab);
     for (; j < dim; j++)
         s += x[j] * x[j];
     return s;
@@ -324,16 +323,17 @@ FAST_CLONES static void fast_batch(const struct pf__svm_fast *f, size_t n_use, c
                 float coef[PF__SVM_BLOCK] = {0};
                 memcpy(coef, f->coef + b * PF__SVM_BLOCK, lanes * sizeof(float));
                 for (size_t r = 0; r < TILE; r++)
-                    for (int h = 0; h < 2; h++)
-                        total[r][h] += LOAD8(coef + 8 * h) *
-                                       kernel8(f, acc[r][h], x_norm[r], LOAD8(norms + 8 * h));
+                    for (int h = 0; h < 2; h++) {
+                        kernel8(f, &acc[r][h], x_norm[r], norms + 8 * h);
+                        total[r][h] += LOAD8(coef + 8 * h) * acc[r][h];
+                    }
                 continue;
             }
             for (size_t r = 0; r < count; r++) {
                 float k[PF__SVM_BLOCK];
                 for (int h = 0; h < 2; h++) {
-                    const v8 kv = kernel8(f, acc[r][h], x_norm[r], LOAD8(norms + 8 * h));
-                    memcpy(k + 8 * h, &kv, sizeof kv);
+                    kernel8(f, &acc[r][h], x_norm[r], norms + 8 * h);
+                    memcpy(k + 8 * h, &acc[r][h], sizeof acc[r][h]);
                 }
                 float *out = dec + (i0 + r) * f->n_dec;
                 for (size_t lane = 0; lane < lanes; lane++) {
@@ -346,9 +346,10 @@ FAST_CLONES static void fast_batch(const struct pf__svm_fast *f, size_t n_use, c
             }
         }
         if (!f->multi)
-            for (size_t r = 0; r < count; r++)
-                dec[(i0 + r) * f->n_dec] = f->n_dec ? sum8(total[r][0] + total[r][1]) - f->rho[0]
-                                                    : 0.0f;
+            for (size_t r = 0; r < count; r++) {
+                const v8 both = total[r][0] + total[r][1];
+                dec[(i0 + r) * f->n_dec] = SUM8(both) - f->rho[0];
+            }
     }
 }
 
