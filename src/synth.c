@@ -84,10 +84,25 @@ static bool chance(rng *r, double p)
     return rnd(r) < p;
 }
 
-/* Roughly normal (Irwin-Hall of four uniforms): no libm, fine for noise. */
+/* Roughly normal (Irwin-Hall of four uniforms): no libm, fine for noise. Draws are made one
+ * statement at a time everywhere in this file: C leaves the order of function arguments and
+ * of an operator's operands open, and compilers differ (the WebAssembly test caught one). */
 static double rnd_normal(rng *r)
 {
-    return (rnd(r) + rnd(r) + rnd(r) + rnd(r) - 2.0) * 1.7320508075688772;
+    double sum = rnd(r);
+    sum += rnd(r);
+    sum += rnd(r);
+    sum += rnd(r);
+    return (sum - 2.0) * 1.7320508075688772;
+}
+
+/* Three draws, in order: in [lo0, hi0), [lo1, hi1), [lo2, hi2). */
+static void rnd3(rng *r, double out[3], double lo0, double hi0, double lo1, double hi1, double lo2,
+                 double hi2)
+{
+    out[0] = rnd_range(r, lo0, hi0);
+    out[1] = rnd_range(r, lo1, hi1);
+    out[2] = rnd_range(r, lo2, hi2);
 }
 
 /* A uniform direction in the plane, by rejection (sqrt only). */
@@ -768,7 +783,9 @@ static void random_rotation(rng *r, vec3 axis[3])
 static vec3 rnd_dir3(rng *r)
 {
     for (;;) {
-        vec3 v = v3(2 * rnd(r) - 1, 2 * rnd(r) - 1, 2 * rnd(r) - 1);
+        double d[3];
+        rnd3(r, d, -1, 1, -1, 1, -1, 1);
+        vec3 v = v3(d[0], d[1], d[2]);
         double q = vdot(v, v);
         if (q > 1e-4 && q <= 1)
             return vscale(v, 1 / sqrt(q));
@@ -780,8 +797,11 @@ static vec3 rnd_dir3(rng *r)
  * coordinates (y down, z forward) the normal points up and back towards the camera. */
 static void resting_rotation(rng *r, vec3 axis[3])
 {
-    vec3 up = vnorm(v3(rnd_range(r, -0.3, 0.3), -1, -rnd_range(r, 0.3, 3)));
-    up = vnorm(vadd(up, vscale(rnd_dir3(r), rnd_range(r, 0, 0.12))));
+    double lean = rnd_range(r, -0.3, 0.3), down = rnd_range(r, 0.3, 3);
+    vec3 up = vnorm(v3(lean, -1, -down));
+    vec3 tip = rnd_dir3(r);
+    double tip_size = rnd_range(r, 0, 0.12);
+    up = vnorm(vadd(up, vscale(tip, tip_size)));
     vec3 g = rnd_dir3(r);
     vec3 e0 = vsub(g, vscale(up, vdot(g, up)));
     while (vdot(e0, e0) < 1e-6) { /* g along up: try another */
@@ -1334,9 +1354,26 @@ static void colour_hsv(float out[3], double h, double s, double v)
     colour_rgb(out, rgb[i % 6][0], rgb[i % 6][1], rgb[i % 6][2]);
 }
 
+/* A colour from hue, saturation and value ranges, drawn in that order. */
+static void hsv_between(rng *r, float out[3], double h0, double h1, double s0, double s1, double v0,
+                        double v1)
+{
+    double hsv[3];
+    rnd3(r, hsv, h0, h1, s0, s1, v0, v1);
+    colour_hsv(out, hsv[0], hsv[1], hsv[2]);
+}
+
+static void rgb_between(rng *r, float out[3], double r0, double r1, double g0, double g1, double b0,
+                        double b1)
+{
+    double rgb[3];
+    rnd3(r, rgb, r0, r1, g0, g1, b0, b1);
+    colour_rgb(out, rgb[0], rgb[1], rgb[2]);
+}
+
 static void random_colour(rng *r, float out[3], double min_v, double max_v, double max_s)
 {
-    colour_hsv(out, rnd(r), rnd(r) * max_s, rnd_range(r, min_v, max_v));
+    hsv_between(r, out, 0, 1, 0, max_s, min_v, max_v);
 }
 
 /* What rooms are made of: mostly whites, greys, beiges and browns, now and then a colour. */
@@ -1344,22 +1381,23 @@ static void room_colour(rng *r, float out[3])
 {
     double k = rnd(r), warm = rnd_range(r, 0.05, 0.15);
     if (k < 0.35)
-        colour_hsv(out, warm, rnd_range(r, 0, 0.12), rnd_range(r, 0.7, 0.97)); /* white, cream */
+        hsv_between(r, out, warm, warm, 0, 0.12, 0.7, 0.97); /* white, cream */
     else if (k < 0.55)
-        colour_hsv(out, rnd(r), rnd_range(r, 0, 0.08), rnd_range(r, 0.25, 0.7)); /* grey */
+        hsv_between(r, out, 0, 1, 0, 0.08, 0.25, 0.7); /* grey */
     else if (k < 0.75)
-        colour_hsv(out, warm, rnd_range(r, 0.2, 0.55), rnd_range(r, 0.3, 0.85)); /* beige, brown */
+        hsv_between(r, out, warm, warm, 0.2, 0.55, 0.3, 0.85); /* beige, brown */
     else if (k < 0.88)
-        colour_hsv(out, rnd(r), rnd_range(r, 0, 0.2), rnd_range(r, 0.05, 0.25)); /* dark */
+        hsv_between(r, out, 0, 1, 0, 0.2, 0.05, 0.25); /* dark */
     else
-        colour_hsv(out, rnd(r), rnd_range(r, 0.3, 0.8), rnd_range(r, 0.3, 0.9)); /* a colour */
+        hsv_between(r, out, 0, 1, 0.3, 0.8, 0.3, 0.9); /* a colour */
 }
 
 static void wood_colours(rng *r, material *m)
 {
     double hue = rnd_range(r, 0.06, 0.11), v = rnd_range(r, 0.45, 0.9);
     colour_hsv(m->c0, hue, rnd_range(r, 0.3, 0.6), v);
-    colour_hsv(m->c1, hue - 0.01, rnd_range(r, 0.45, 0.75), v * rnd_range(r, 0.55, 0.8));
+    double v1 = v * rnd_range(r, 0.55, 0.8);
+    hsv_between(r, m->c1, hue - 0.01, hue - 0.01, 0.45, 0.75, v1, v1);
 }
 
 static void random_material(rng *r, material *m, bool textured, bool background)
@@ -1402,17 +1440,17 @@ static void random_material(rng *r, material *m, bool textured, bool background)
         wood_colours(r, m);
         break;
     case MAT_PLAID:
-        colour_rgb(m->c0, rnd_range(r, 0.45, 0.65), rnd_range(r, 0.45, 0.65), rnd_range(r, 0.45, 0.7));
+        rgb_between(r, m->c0, 0.45, 0.65, 0.45, 0.65, 0.45, 0.7);
         colour_rgb(m->c1, 0.85, 0.85, 0.85);
         m->scale = rnd_range(r, 5, 14);
         break;
     case MAT_TILES:
-        colour_rgb(m->c0, rnd_range(r, 0.7, 0.95), rnd_range(r, 0.7, 0.95), rnd_range(r, 0.7, 0.95));
-        colour_rgb(m->c1, rnd_range(r, 0.3, 0.6), rnd_range(r, 0.3, 0.6), rnd_range(r, 0.3, 0.6));
+        rgb_between(r, m->c0, 0.7, 0.95, 0.7, 0.95, 0.7, 0.95);
+        rgb_between(r, m->c1, 0.3, 0.6, 0.3, 0.6, 0.3, 0.6);
         m->scale = rnd_range(r, 4, 16);
         break;
     case MAT_CARDBOARD:
-        colour_hsv(m->c0, rnd_range(r, 0.07, 0.1), rnd_range(r, 0.35, 0.55), rnd_range(r, 0.55, 0.8));
+        hsv_between(r, m->c0, 0.07, 0.1, 0.35, 0.55, 0.55, 0.8);
         colour_rgb(m->c2, 0.75, 0.6, 0.4);
         m->contrast = chance(r, 0.4) ? rnd_range(r, 0.5, 1.5) : 0;
         break;
@@ -1634,14 +1672,11 @@ static void draw_clutter_item(canvas *cv, rng *r, const light *L, bool textured,
         f.gain_c *= rnd_range(r, 0.6, 1.2);
         fill_shape(cv, &inner, 1, 1, shade_flat, &f);
         return;
-    } else if (k < 0.45) { /* a cable or an edge: a few straight pieces */
+    } else if (k < 0.41) { /* a cable or an edge: a few straight pieces */
         double wid = rnd_range(r, 0.5, 3.5), len = rnd_range(r, 0.1, 0.5) * side;
         int pieces = 1 + rnd_int(r, 4);
         float col[3];
-        if (chance(r, 0.7))
-            colour_rgb(col, rnd_range(r, 0, 0.15), rnd_range(r, 0, 0.15), rnd_range(r, 0, 0.15));
-        else
-            colour_rgb(col, rnd_range(r, 0.7, 0.95), rnd_range(r, 0.7, 0.95), rnd_range(r, 0.7, 0.95));
+        room_colour(r, col);
         for (int i = 0; i < pieces; i++) {
             double nx = x + c * len, ny = y + s * len;
             shape_capsule(&sh, x, y, nx, ny, wid);
@@ -1777,8 +1812,8 @@ static void draw_shape_shadow(canvas *cv, rng *r, const shape *s, const light *L
 {
     double len = rnd_range(r, 0.03, 0.3) * size;
     double dx = -L->dir.x, dy = -L->dir.y, n = sqrt(dx * dx + dy * dy) + 1e-9;
-    draw_offset_shadow(cv, s, dx / n * len, dy / n * len, rnd_range(r, 0.04, 0.15) * size + 1,
-                       (float)rnd_range(r, 0.15, 0.5));
+    double soft = rnd_range(r, 0.04, 0.15) * size + 1, opacity = rnd_range(r, 0.15, 0.5);
+    draw_offset_shadow(cv, s, dx / n * len, dy / n * len, soft, (float)opacity);
 }
 
 /* ---- appearance: the objects ------------------------------------------------------------- */
@@ -1840,7 +1875,7 @@ static void random_look(rng *r, const object *o, look *lk, unsigned effects, dou
     if ((effects & PF_SYNTH_EDGES) && chance(r, o->rubik ? 0.1 : 0.3)) {
         lk->edge_lines = 1;
         lk->edge_width = rnd_range(r, 0.4, 0.012 * size + 0.6);
-        colour_rgb(lk->edge_colour, rnd_range(r, 0, 0.2), rnd_range(r, 0, 0.2), rnd_range(r, 0, 0.2));
+        rgb_between(r, lk->edge_colour, 0, 0.2, 0, 0.2, 0, 0.2);
     }
 }
 
@@ -1919,36 +1954,54 @@ static void draw_object(canvas *cv, const object *o, const look *lk, const light
 
 typedef struct skin_shader {
     float base[3];
-    double cx, cy, gx, gy;
+    const shape *part;
+    double thickness; /* how far in the rounded surface turns to face the camera */
+    const light *L;
     uint32_t seed;
 } skin_shader;
 
+/* Fingers, palms, pens and blobs are rounded: the normal turns from facing the camera inside to
+ * sideways at the outline, found from the shape's distance field. */
 static void shade_skin(const void *ctx, double x, double y, float rgb[3])
 {
     const skin_shader *s = ctx;
-    double k = clampd(0.85 + s->gx * (x - s->cx) + s->gy * (y - s->cy), 0.3, 1.3);
-    double n = value_noise(x / 9, y / 9, s->seed);
+    double d = -shape_sd(s->part, x, y);
+    double gx = shape_sd(s->part, x + 0.5, y) - shape_sd(s->part, x - 0.5, y);
+    double gy = shape_sd(s->part, x, y + 0.5) - shape_sd(s->part, x, y - 0.5);
+    double gn = sqrt(gx * gx + gy * gy) + 1e-12;
+    double t = clampd(1 - d / s->thickness, 0, 1), side = sqrt(1 - (1 - t) * (1 - t)) * 0.9;
+    vec3 n = vnorm(v3(gx / gn * side, gy / gn * side, -sqrt(1 - side * side)));
+    float albedo[3];
+    double noise = value_noise(x / 9, y / 9, s->seed);
     for (int c = 0; c < 3; c++)
-        rgb[c] = (float)(s->base[c] * k * (0.93 + 0.14 * n));
+        albedo[c] = (float)(s->base[c] * (0.93 + 0.14 * noise));
+    shade(s->L, albedo, n, v3(0, 0, -1), 0.08, 12, rgb);
 }
 
-static void draw_occluder(canvas *cv, rng *r, const occluder *oc, bool textured)
+static void draw_occluder(canvas *cv, rng *r, const occluder *oc, const light *L, bool shadows)
 {
     skin_shader sk;
-    if (oc->kind == 0) { /* skin */
-        colour_hsv(sk.base, rnd_range(r, 0.02, 0.08), rnd_range(r, 0.25, 0.55), rnd_range(r, 0.35, 0.95));
-    } else {
+    if (oc->kind == 0) /* skin */
+        hsv_between(r, sk.base, 0.02, 0.08, 0.25, 0.55, 0.35, 0.95);
+    else
         random_colour(r, sk.base, 0.1, 0.9, 0.8);
-    }
-    sk.cx = oc->parts[0].x0, sk.cy = oc->parts[0].y0;
-    double c, s;
-    rnd_dir2(r, &c, &s);
-    double g = rnd_range(r, 0, 1.5) / (oc->parts[0].x1 - oc->parts[0].x0 + 1);
-    sk.gx = c * g, sk.gy = s * g;
+    sk.L = L;
     sk.seed = (uint32_t)rng_next(r);
-    (void)textured;
-    for (int i = 0; i < oc->n; i++)
-        fill_shape(cv, &oc->parts[i], 1, 1, shade_skin, &sk);
+    /* its shadow on what is behind it, all parts at once */
+    if (shadows) {
+        double len = rnd_range(r, 4, 20), dx = -L->dir.x, dy = -L->dir.y, n = sqrt(dx * dx + dy * dy) + 1e-9;
+        float opacity = (float)rnd_range(r, 0.15, 0.4);
+        for (int i = 0; i < oc->n; i++)
+            draw_offset_shadow(cv, &oc->parts[i], dx / n * len, dy / n * len, len * 0.8 + 1, opacity);
+    }
+    for (int i = 0; i < oc->n; i++) {
+        const shape *p = &oc->parts[i];
+        sk.part = p;
+        sk.thickness = p->kind == SHAPE_CAPSULE ? p->radius
+                     : p->kind == SHAPE_ELLIPSE ? fmin(p->ea, p->eb)
+                     : 0.3 * fmin(p->x1 - p->x0, p->y1 - p->y0) + p->radius;
+        fill_shape(cv, p, 1, 1, shade_skin, &sk);
+    }
 }
 
 /* ---- the camera's effects ---------------------------------------------------------------- */
@@ -2113,9 +2166,11 @@ const char *pf_synth_kind_name(enum pf_synth_kind kind)
 static void random_light(rng *r, light *L)
 {
     /* From above and in front, mostly: y up is negative. */
-    vec3 d = v3(rnd_range(r, -1, 1), rnd_range(r, -1, 0.3), rnd_range(r, -1, 0.2));
-    L->dir = vnorm(d);
-    L->up = vnorm(v3(rnd_range(r, -0.3, 0.3), -1, rnd_range(r, -0.3, 0.3)));
+    double d[3], u[3];
+    rnd3(r, d, -1, 1, -1, 0.3, -1, 0.2);
+    L->dir = vnorm(v3(d[0], d[1], d[2]));
+    rnd3(r, u, -0.3, 0.3, 0, 0, -0.3, 0.3);
+    L->up = vnorm(v3(u[0], -1, u[2]));
     L->diffuse = rnd_range(r, 0.5, 1.0);
     L->ambient = rnd_range(r, 0.08, 0.25);
     L->sky = rnd_range(r, 0.1, 0.35);
@@ -2178,7 +2233,7 @@ enum pf_status pf_synth_render(const pf_synth_params *params, uint64_t seed,
     for (int i = 0; i < sc->n_objects; i++)
         draw_object(&cv, &sc->obj[sc->order[i]], &looks[sc->order[i]], &L);
     for (int i = 0; i < sc->n_occluders; i++)
-        draw_occluder(&cv, &r, &sc->occ[i], textured);
+        draw_occluder(&cv, &r, &sc->occ[i], &L, fx & PF_SYNTH_SHADOWS);
     if (fx & PF_SYNTH_BLUR)
         gaussian_blur(&cv, tmp, rnd_range(&r, 0.2, 1.3));
 

@@ -109,7 +109,7 @@ int cmd_synth(int argc, char **argv)
 {
     pf_synth_params params;
     pf_synth_params_default(&params);
-    unsigned long long n = 0, seed = 0, v;
+    unsigned long long n = 0, seed = 0, v = 0;
     int have_n = 0, have_seed = 0, integer = 0;
     const char *out_dir = NULL, *sheet_path = NULL;
     unsigned off = 0;
