@@ -13,10 +13,11 @@
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC optimize("fp-contract=fast")
 #endif
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && defined(__linux__)
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && defined(__linux__) && \
+    __GNUC__ >= 12
 #define FAST_CLONES __attribute__((target_clones("arch=x86-64-v3", "default")))
 #else
-#define FAST_CLONES
+#define FAST_CLONES PF__CLONES /* older GCC: AVX2 without FMA */
 #endif
 
 #include <float.h>
