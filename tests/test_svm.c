@@ -592,8 +592,11 @@ static void test_fast_matches_exact(void **state)
     } configs[] = {{TASK_CLASSES, C_SVC, 2}, {TASK_CLASSES, C_SVC, 5}, {TASK_CLASSES, NU_SVC, 3},
                    {TASK_DENSITY, ONE_CLASS, 1}, {TASK_REGRESSION, EPSILON_SVR, 1},
                    {TASK_REGRESSION, NU_SVR, 1}};
+    static const char *const names[] = {"C-SVC 2 classes", "C-SVC 5 classes", "nu-SVC 3 classes",
+                                        "one-class", "epsilon-SVR", "nu-SVR"};
     fast_report total = {0};
-    for (size_t c = 0; c < sizeof configs / sizeof configs[0]; c++)
+    for (size_t c = 0; c < sizeof configs / sizeof configs[0]; c++) {
+        fast_report part = {0};
         for (int k = 0; k < 4; k++) {
             dataset train = make_data(configs[c].task, 150, dim, configs[c].classes, 0.0, 1);
             struct svm_problem prob = {(int)train.n, train.y, train.x};
@@ -606,12 +609,19 @@ static void test_fast_matches_exact(void **state)
             /* inputs shorter and longer than the model's dimension, and odd batch sizes */
             for (size_t d = dim - 2; d <= dim + 2; d += 2) {
                 float *x = random_floats(37, d, 0);
-                compare_fast(&m, x, 37, d, &total);
+                compare_fast(&m, x, 37, d, &part);
                 free(x);
             }
             release(&m);
             dataset_free(&train);
         }
+        print_message("  %-17s (4 kernels): %4zu values, %3zu below 1e-4 x scale, worst %.2g\n",
+                      names[c], part.values, part.unclear, part.worst);
+        total.values += part.values;
+        total.unclear += part.unclear;
+        total.labels_compared += part.labels_compared;
+        total.worst = part.worst > total.worst ? part.worst : total.worst;
+    }
     print_message("fast vs exact, all types and kernels: %zu decision values, %zu below "
                   "1e-4 x scale, %zu labels equal, worst |fast - exact| = %.2g x scale\n",
                   total.values, total.unclear, total.labels_compared, total.worst);
