@@ -172,6 +172,21 @@ bool pf__parse_number(const char *s, size_t len, double *out)
 
 size_t pf__format_number(double v, char *out)
 {
+    if (v == floor(v) && fabs(v) < 1e15) { /* integers: exact, no decimal point */
+        long long i = (long long)v;
+        char digits[24];
+        size_t n = 0, k = 0;
+        unsigned long long u = i < 0 ? (unsigned long long)-i : (unsigned long long)i;
+        do
+            digits[n++] = (char)('0' + u % 10);
+        while ((u /= 10) > 0);
+        if (i < 0 || (i == 0 && signbit(v)))
+            out[k++] = '-';
+        while (n > 0)
+            out[k++] = digits[--n];
+        out[k] = '\0';
+        return k;
+    }
     const char *point = localeconv()->decimal_point;
     for (int precision = 15;; precision++) {
         char text[64];
