@@ -476,6 +476,47 @@ static void test_bad_arguments(void **state)
     free(buf);
 }
 
+/* The corners of the parameter space render, and their boxes are still true boxes. */
+static void test_extreme_parameters(void **state)
+{
+    (void)state;
+    struct {
+        size_t w, h;
+        int min_cubes, max_cubes;
+        double min_size, max_size, min_focal, max_focal, p_cut, max_aspect;
+    } cases[] = {
+        {16, 16, 1, 1, 0.05, 0.05, 0.5, 0.5, 0, 1},
+        {16, 300, 8, 8, 1.5, 1.5, 0.5, 0.5, 1, 4},
+        {300, 16, 8, 8, 0.05, 1.5, 50, 50, 1, 4},
+        {400, 300, 8, 8, 0.05, 0.1, 0.5, 50, 0, 4},
+        {400, 300, 1, 8, 1, 1.5, 0.5, 1, 0.5, 2},
+    };
+    for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
+        pf_synth_params p;
+        pf_synth_params_default(&p);
+        p.width = cases[c].w, p.height = cases[c].h;
+        p.min_cubes = cases[c].min_cubes, p.max_cubes = cases[c].max_cubes;
+        p.min_size = cases[c].min_size, p.max_size = cases[c].max_size;
+        p.min_focal = cases[c].min_focal, p.max_focal = cases[c].max_focal;
+        p.p_cut = cases[c].p_cut, p.max_aspect = cases[c].max_aspect;
+        p.p_impossible = 0.3;
+        for (uint64_t seed = 0; seed < 6; seed++) {
+            render r = draw(&p, seed);
+            assert_true(r.truth.n_objects <= (size_t)p.max_cubes);
+            for (size_t i = 0; i < r.truth.n_objects; i++) {
+                const pf_synth_object *o = &r.truth.objects[i];
+                check_order(o);
+                for (int k = 0; k < 7; k++)
+                    assert_true(isfinite(o->corners[k][0]) && isfinite(o->corners[k][1]));
+                double outline;
+                if (o->is_cube)
+                    assert_true(vanishing_defect(o, 1, &outline) < 1e-9 && outline < 1e-9);
+            }
+            free(r.rgb);
+        }
+    }
+}
+
 /* ---- annotations from a scene ------------------------------------------------------------ */
 
 static void test_annotate(void **state)
@@ -540,6 +581,7 @@ int main(void)
         cmocka_unit_test(test_sizes_and_counts),
         cmocka_unit_test(test_formats_and_stride),
         cmocka_unit_test(test_bad_arguments),
+        cmocka_unit_test(test_extreme_parameters),
         cmocka_unit_test(test_annotate),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
