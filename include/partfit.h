@@ -592,8 +592,9 @@ typedef struct pf_synth_params {
     double p_empty;             /* chance of an empty scene; default 0.1 */
     double p_impossible;        /* chance of an impossible scene; default 0.1 (sum <= 1) */
     double min_size, max_size;  /* a box's size (longest distance between two of its 7
-                                   corners) over the image's shorter side, 0.05..1.5;
-                                   default 0.15, 0.6, smaller sizes more often */
+                                   corners) over the image's shorter side, 0.05..1.5,
+                                   drawn uniformly; default 0.15, 0.6 (real-rubik-dev's
+                                   cubes: 0.17 to 0.55, median 0.38) */
     double min_focal, max_focal;/* focal length over the shorter side, 0.5..50 (small: strong
                                    perspective); default 0.9, 6 */
     double p_cut;               /* chance a box straddles the frame's edge; default 0.15 */

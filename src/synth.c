@@ -1057,8 +1057,7 @@ static bool place_box(scene *sc, rng *r, object *o)
 {
     const pf_synth_params *p = sc->params;
     double W = (double)p->width, H = (double)p->height, side = W < H ? W : H;
-    double u = rnd(r);
-    double target = (p->min_size + (p->max_size - p->min_size) * u * u) * side;
+    double target = rnd_range(r, p->min_size, p->max_size) * side;
     o->rubik = chance(r, p->p_rubik);
     box3 *b = &o->box;
     b->half[0] = b->half[1] = b->half[2] = 1;
@@ -1834,7 +1833,7 @@ static void random_look(rng *r, const object *o, look *lk, unsigned effects, dou
     bool textured = effects & PF_SYNTH_TEXTURES;
     if (o->rubik) {
         double g = rnd(r);
-        int grid = g < 0.1 ? 2 : g < 0.85 ? 3 : g < 0.95 ? 4 : 5;
+        int grid = g < 0.05 ? 2 : g < 0.9 ? 3 : g < 0.97 ? 4 : 5; /* as sold */
         for (int f = 0; f < 3; f++)
             rubik_material(r, &lk->mats[f], grid);
         /* one body colour and one finish for the whole cube */
