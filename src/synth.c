@@ -478,7 +478,8 @@ static double print_ink(double s, double t, double line, uint32_t seed, double f
     double row = floor(t / line), local = t / line - row;
     if (hash01((int32_t)row, 7, seed) < 0.25)
         return 0; /* a blank line */
-    double in_row = smoothstep(0.15, 0.15 + fp / line, local) * (1 - smoothstep(0.7 - fp / line, 0.7, local));
+    double in_row = smoothstep(0.15, 0.15 + fp / line, local) *
+                    (1 - smoothstep(0.7 - fp / line, 0.7, local));
     double letter = line * 0.55;
     double word = floor(s / (letter * 5.3) + hash01((int32_t)row, 3, seed) * 10);
     double in_word = hash01((int32_t)word, (int32_t)row, seed) < 0.8 ? 1 : 0;
@@ -517,7 +518,8 @@ static void material_eval(const material *m, double s, double t, const double J[
         double rings = 0.5 + 0.5 * sin(2 * PI * (b / (m->scale * 1.3) + warp));
         double fade = clampd(2 - 2 * fp / (m->scale * 1.3), 0, 1);
         rings = fade * rings * rings + (1 - fade) * 0.4;
-        double fine = fbm(a / (m->scale * 6), b / (m->scale * 0.4), m->seed + 9, 3, fp / (m->scale * 0.4));
+        double fine = fbm(a / (m->scale * 6), b / (m->scale * 0.4), m->seed + 9, 3,
+                          fp / (m->scale * 0.4));
         double tint = 0.85 + 0.3 * hash01((int32_t)plank, 1, m->seed);
         float base[3];
         mix3(base, m->c0, m->c1, clampd(0.55 * rings + 0.45 * fine, 0, 1));
@@ -529,7 +531,8 @@ static void material_eval(const material *m, double s, double t, const double J[
     case MAT_PLAID: {
         double p = m->scale * 6;
         double wide = fmax(band(a, p, m->scale * 0.9, fp), band(b, p, m->scale * 0.9, fp));
-        double thin = fmax(band(a + p / 2, p, m->scale * 0.15, fp), band(b + p / 2, p, m->scale * 0.15, fp));
+        double thin = fmax(band(a + p / 2, p, m->scale * 0.15, fp),
+                           band(b + p / 2, p, m->scale * 0.15, fp));
         double n = fbm(s / 3, t / 3, m->seed, 2, fp / 3);
         float base[3];
         mix3(base, m->c0, m->c1, wide * m->contrast);
@@ -563,7 +566,8 @@ static void material_eval(const material *m, double s, double t, const double J[
         return;
     }
     case MAT_CARDBOARD: {
-        double n = fbm(s / (m->scale * 0.7), t / (m->scale * 0.7), m->seed, 4, fp / (m->scale * 0.7));
+        double k = m->scale * 0.7;
+        double n = fbm(s / k, t / k, m->seed, 4, fp / k);
         double corrugation = band(a, m->scale * 1.2, m->scale * 0.2, fp) * 0.08;
         for (int c = 0; c < 3; c++)
             out[c] = (float)(m->c0[c] * (0.88 + 0.25 * n - corrugation));
@@ -691,14 +695,21 @@ static bool square_to_quad(const double q[4][2], double H[9])
 
 static bool invert3(const double m[9], double out[9])
 {
-    double a = m[4] * m[8] - m[5] * m[7], b = m[5] * m[6] - m[3] * m[8], c = m[3] * m[7] - m[4] * m[6];
+    double a = m[4] * m[8] - m[5] * m[7], b = m[5] * m[6] - m[3] * m[8];
+    double c = m[3] * m[7] - m[4] * m[6];
     double det = m[0] * a + m[1] * b + m[2] * c;
     if (fabs(det) < 1e-15)
         return false;
     double k = 1 / det;
-    out[0] = a * k, out[1] = (m[2] * m[7] - m[1] * m[8]) * k, out[2] = (m[1] * m[5] - m[2] * m[4]) * k;
-    out[3] = b * k, out[4] = (m[0] * m[8] - m[2] * m[6]) * k, out[5] = (m[2] * m[3] - m[0] * m[5]) * k;
-    out[6] = c * k, out[7] = (m[1] * m[6] - m[0] * m[7]) * k, out[8] = (m[0] * m[4] - m[1] * m[3]) * k;
+    out[0] = a * k;
+    out[1] = (m[2] * m[7] - m[1] * m[8]) * k;
+    out[2] = (m[1] * m[5] - m[2] * m[4]) * k;
+    out[3] = b * k;
+    out[4] = (m[0] * m[8] - m[2] * m[6]) * k;
+    out[5] = (m[2] * m[3] - m[0] * m[5]) * k;
+    out[6] = c * k;
+    out[7] = (m[1] * m[6] - m[0] * m[7]) * k;
+    out[8] = (m[0] * m[4] - m[1] * m[3]) * k;
     return true;
 }
 
@@ -941,7 +952,8 @@ static void impossibility(const double pts[7][2], int odd, double *full_out, dou
     o[0] = 0;
     for (int k = 0; k < 6; k++)
         o[1 + k] = 1 + (k + 1 - odd + 6) % 6;
-    /* Direction classes: edges F-O1, O3-O2, O5-O6 (a); F-O3, O1-O2, O5-O4 (b); F-O5, O3-O4, O1-O6 (c). */
+    /* Direction classes: edges F-O1, O3-O2, O5-O6 (a); F-O3, O1-O2, O5-O4 (b);
+     * F-O5, O3-O4, O1-O6 (c). */
     static const int cls[3][3][2] = {{{0, 1}, {3, 2}, {5, 6}}, {{0, 3}, {1, 2}, {5, 4}},
                                      {{0, 5}, {3, 4}, {1, 6}}};
     double full = 0, outline;
@@ -1153,7 +1165,7 @@ static bool bend_figure(rng *r, object *o)
                 top = k;
         o->p[0][0] = q[0][0], o->p[0][1] = q[0][1];
         for (int k = 0; k < 6; k++)
-            o->p[1 + k][0] = q[1 + (k + 2 * top) % 6][0], o->p[1 + k][1] = q[1 + (k + 2 * top) % 6][1];
+            memcpy(o->p[1 + k], q[1 + (k + 2 * top) % 6], sizeof o->p[0]);
         o->is_cube = 0;
         return true;
     }
@@ -1191,8 +1203,8 @@ static void make_occluder(scene *sc, rng *r, occluder *oc)
             shape_capsule(&oc->parts[oc->n++], bx, by, bx + dx / dn * len, by + dy / dn * len, wid);
         }
         double tx = px - s * palm * 0.9, ty = py + c * palm * 0.9;
-        shape_capsule(&oc->parts[oc->n++], tx, ty, tx + (c - s) * palm * 0.7, ty + (s + c) * palm * 0.7,
-                      palm * 0.2);
+        shape_capsule(&oc->parts[oc->n++], tx, ty, tx + (c - s) * palm * 0.7,
+                      ty + (s + c) * palm * 0.7, palm * 0.2);
     } else if (oc->kind == 1) { /* a pen or a stick */
         double len = rnd_range(r, 0.3, 0.9) * side, wid = rnd_range(r, 0.008, 0.03) * side;
         shape_capsule(&oc->parts[oc->n++], x - c * len / 2, y - s * len / 2, x + c * len / 2,
@@ -1222,8 +1234,7 @@ static void make_occluder(scene *sc, rng *r, occluder *oc)
 static bool in_front(const scene *sc, const object *a, const object *b)
 {
     double best = INFINITY, at[2] = {0, 0};
-    /* a point inside both: the vertex average of their outlines' intersection, found coarsely
-     * by testing a grid of the smaller one's bounds */
+    /* the point of a 17 x 17 grid over the common bounds deepest inside both outlines */
     const shape *sa = &a->outline, *sb = &b->outline;
     double x0 = fmax(sa->x0, sb->x0), x1 = fmin(sa->x1, sb->x1);
     double y0 = fmax(sa->y0, sb->y0), y1 = fmin(sa->y1, sb->y1);
@@ -1253,8 +1264,11 @@ static void build_geometry(scene *sc, uint64_t seed)
     double k = rnd(&r);
     sc->kind = k < p->p_empty ? PF_SYNTH_EMPTY
              : k < p->p_empty + p->p_impossible ? PF_SYNTH_IMPOSSIBLE : PF_SYNTH_CUBE;
-    int want = sc->kind == PF_SYNTH_CUBE ? p->min_cubes + rnd_int(&r, p->max_cubes - p->min_cubes + 1)
-             : sc->kind == PF_SYNTH_IMPOSSIBLE ? 1 + rnd_int(&r, 2) : 0;
+    int want = 0;
+    if (sc->kind == PF_SYNTH_CUBE)
+        want = p->min_cubes + rnd_int(&r, p->max_cubes - p->min_cubes + 1);
+    else if (sc->kind == PF_SYNTH_IMPOSSIBLE)
+        want = 1 + rnd_int(&r, 2);
     sc->n_objects = 0;
     for (int i = 0; i < want; i++) {
         object *o = &sc->obj[sc->n_objects];
@@ -1272,8 +1286,10 @@ static void build_geometry(scene *sc, uint64_t seed)
     for (int i = 0; i < n; i++)
         sc->order[i] = i;
     for (int i = 1; i < n; i++)
-        for (int j = i; j > 0 && sc->obj[sc->order[j]].box.centre.z > sc->obj[sc->order[j - 1]].box.centre.z; j--) {
+        for (int j = i; j > 0; j--) {
             int t = sc->order[j];
+            if (sc->obj[t].box.centre.z <= sc->obj[sc->order[j - 1]].box.centre.z)
+                break;
             sc->order[j] = sc->order[j - 1], sc->order[j - 1] = t;
         }
     for (int pass = 0; pass < n * n; pass++) {
@@ -1428,7 +1444,8 @@ static void random_material(rng *r, material *m, bool textured, bool background)
                 : k < 0.92 ? MAT_CHECKER : k < 0.96 ? MAT_PRINT : MAT_FLAT;
     } else {
         m->kind = k < 0.3 ? MAT_FLAT : k < 0.45 ? MAT_CARDBOARD : k < 0.6 ? MAT_WOOD
-                : k < 0.75 ? MAT_PRINT : k < 0.88 ? MAT_NOISE : k < 0.94 ? MAT_STRIPES : MAT_CHECKER;
+                : k < 0.75 ? MAT_PRINT : k < 0.88 ? MAT_NOISE
+                : k < 0.94 ? MAT_STRIPES : MAT_CHECKER;
     }
     switch (m->kind) {
     case MAT_NOISE: /* carpet, concrete, stone: not television snow */
@@ -1499,7 +1516,8 @@ static void rubik_material(rng *r, material *m, int grid_choice)
     for (int i = 0; i < m->grid * m->grid; i++) {
         int c = solved ? face_colour : rnd_int(r, 6);
         double jitter = rnd_range(r, 0.9, 1.05);
-        colour_rgb(m->cells[i], palette[c][0] * jitter, palette[c][1] * jitter, palette[c][2] * jitter);
+        colour_rgb(m->cells[i], palette[c][0] * jitter, palette[c][1] * jitter,
+                   palette[c][2] * jitter);
     }
 }
 
@@ -1667,7 +1685,8 @@ static void draw_clutter_item(canvas *cv, rng *r, const light *L, bool textured,
         fill_shape(cv, &sh, 1, 1, shade_flat, &f);
         shape inner;
         double t = rnd_range(r, 0.6, 0.9);
-        shape_ellipse(&inner, x + s * size * 0.05, y - c * size * 0.05, size * t, size * squash * t, c, s);
+        shape_ellipse(&inner, x + s * size * 0.05, y - c * size * 0.05, size * t,
+                      size * squash * t, c, s);
         f.gain_c *= rnd_range(r, 0.6, 1.2);
         fill_shape(cv, &inner, 1, 1, shade_flat, &f);
         return;
@@ -1681,8 +1700,8 @@ static void draw_clutter_item(canvas *cv, rng *r, const light *L, bool textured,
             shape_capsule(&sh, x, y, nx, ny, wid);
             fill_shape(cv, &sh, 1, 1, shade_solid, col);
             x = nx, y = ny;
-            double t = c * 0.9 - s * rnd_range(r, -0.5, 0.5), u2 = s * 0.9 + c * rnd_range(r, -0.5, 0.5);
-            double n = sqrt(t * t + u2 * u2);
+            double turn = rnd_range(r, -0.5, 0.5);
+            double t = c * 0.9 - s * turn, u2 = s * 0.9 + c * turn, n = sqrt(t * t + u2 * u2);
             c = t / n, s = u2 / n;
         }
         return;
@@ -1697,8 +1716,9 @@ static void draw_clutter_item(canvas *cv, rng *r, const light *L, bool textured,
         double rc = 1, rs = rnd_range(r, -0.3, 0.3), rn = sqrt(rc * rc + rs * rs); /* upright */
         rc /= rn, rs /= rn;
         if (shadows) {
-            double outline[6][2] = {{-wl, -h / 2 + sl * wl * 0.7}, {0, -h / 2}, {wr, -h / 2 + sr * wr * 0.7},
-                                    {wr, h / 2 - sr * wr}, {0, h / 2}, {-wl, h / 2 - sl * wl}};
+            double outline[6][2] = {{-wl, -h / 2 + sl * wl * 0.7}, {0, -h / 2},
+                                    {wr, -h / 2 + sr * wr * 0.7},  {wr, h / 2 - sr * wr},
+                                    {0, h / 2},                    {-wl, h / 2 - sl * wl}};
             for (int i = 0; i < 6; i++) {
                 double lx = outline[i][0], ly = outline[i][1];
                 outline[i][0] = x + lx * rc - ly * rs, outline[i][1] = y + lx * rs + ly * rc;
@@ -1786,12 +1806,6 @@ static void draw_clutter_item(canvas *cv, rng *r, const light *L, bool textured,
 }
 
 /* A soft shadow: the shape moved away from the light, blurred, darkening what is under it. */
-static void darken(const void *ctx, double x, double y, float rgb[3])
-{
-    (void)x, (void)y;
-    memcpy(rgb, ctx, 3 * sizeof(float));
-}
-
 static void draw_offset_shadow(canvas *cv, const shape *s, double dx, double dy, double soft,
                                float opacity)
 {
@@ -1802,9 +1816,8 @@ static void draw_offset_shadow(canvas *cv, const shape *s, double dx, double dy,
     moved.x0 += dx, moved.x1 += dx, moved.y0 += dy, moved.y1 += dy;
     if (moved.kind == SHAPE_POLYGON)
         polygon_edges(&moved);
-    /* Multiplying by a shadow tone: blend towards black with the opacity. */
-    const float black[3] = {0, 0, 0};
-    fill_shape(cv, &moved, soft, opacity, darken, black);
+    const float black[3] = {0, 0, 0}; /* blending towards black by the opacity darkens */
+    fill_shape(cv, &moved, soft, opacity, shade_solid, black);
 }
 
 static void draw_shape_shadow(canvas *cv, rng *r, const shape *s, const light *L, double size)
@@ -1878,7 +1891,8 @@ static void random_look(rng *r, const object *o, look *lk, unsigned effects, dou
     }
 }
 
-/* Face f's quad in truth-corner indices, and (for boxes) its axes. */
+/* Face f's quad in truth-corner indices: the front vertex, corner 1 + 2f, the far corner, the
+ * next odd one. */
 static void face_corners(int f, int idx[4])
 {
     idx[0] = 0;
@@ -1941,7 +1955,8 @@ static void draw_object(canvas *cv, const object *o, const look *lk, const light
             fill_shape(cv, &quad, 1, 1, shade_face, &fc);
     }
     if (lk->edge_lines) {
-        static const int edges[9][2] = {{0, 1}, {0, 3}, {0, 5}, {1, 2}, {2, 3}, {3, 4}, {4, 5}, {5, 6}, {6, 1}};
+        static const int edges[9][2] = {{0, 1}, {0, 3}, {0, 5}, {1, 2}, {2, 3},
+                                        {3, 4}, {4, 5}, {5, 6}, {6, 1}};
         for (int e = 0; e < 9; e++) {
             shape line;
             shape_capsule(&line, o->p[edges[e][0]][0], o->p[edges[e][0]][1], o->p[edges[e][1]][0],
@@ -1988,10 +2003,12 @@ static void draw_occluder(canvas *cv, rng *r, const occluder *oc, const light *L
     sk.seed = (uint32_t)rng_next(r);
     /* its shadow on what is behind it, all parts at once */
     if (shadows) {
-        double len = rnd_range(r, 4, 20), dx = -L->dir.x, dy = -L->dir.y, n = sqrt(dx * dx + dy * dy) + 1e-9;
+        double len = rnd_range(r, 4, 20), dx = -L->dir.x, dy = -L->dir.y;
+        double n = sqrt(dx * dx + dy * dy) + 1e-9;
         float opacity = (float)rnd_range(r, 0.15, 0.4);
         for (int i = 0; i < oc->n; i++)
-            draw_offset_shadow(cv, &oc->parts[i], dx / n * len, dy / n * len, len * 0.8 + 1, opacity);
+            draw_offset_shadow(cv, &oc->parts[i], dx / n * len, dy / n * len, len * 0.8 + 1,
+                               opacity);
     }
     for (int i = 0; i < oc->n; i++) {
         const shape *p = &oc->parts[i];
@@ -2029,7 +2046,8 @@ static void gaussian_blur(canvas *cv, float *tmp, double sigma)
                 long xx = (long)x + i;
                 xx = xx < 0 ? 0 : xx >= (long)W ? (long)W - 1 : xx;
                 const float *p = src + (size_t)xx * 3;
-                acc[0] += k[i + rad] * p[0], acc[1] += k[i + rad] * p[1], acc[2] += k[i + rad] * p[2];
+                for (int c = 0; c < 3; c++)
+                    acc[c] += k[i + rad] * p[c];
             }
             memcpy(dst + x * 3, acc, sizeof acc);
         }
@@ -2042,7 +2060,8 @@ static void gaussian_blur(canvas *cv, float *tmp, double sigma)
                 long yy = (long)y + i;
                 yy = yy < 0 ? 0 : yy >= (long)H ? (long)H - 1 : yy;
                 const float *p = tmp + ((size_t)yy * W + x) * 3;
-                acc[0] += k[i + rad] * p[0], acc[1] += k[i + rad] * p[1], acc[2] += k[i + rad] * p[2];
+                for (int c = 0; c < 3; c++)
+                    acc[c] += k[i + rad] * p[c];
             }
             memcpy(dst + x * 3, acc, sizeof acc);
         }
@@ -2142,7 +2161,8 @@ static void jpeg_like(float *buf, float *work, size_t w, size_t h, int quality)
     jpeg_plane(Cr, cw, ch, chroma_q, quality);
     for (size_t y = 0; y < h; y++)
         for (size_t x = 0; x < w; x++) {
-            float yv = Y[y * w + x], cb = Cb[(y / 2) * cw + x / 2] - 128, cr = Cr[(y / 2) * cw + x / 2] - 128;
+            float yv = Y[y * w + x];
+            float cb = Cb[(y / 2) * cw + x / 2] - 128, cr = Cr[(y / 2) * cw + x / 2] - 128;
             float *p = buf + (y * w + x) * 3;
             p[0] = yv + 1.402f * cr;
             p[1] = yv - 0.344136f * cb - 0.714136f * cr;
@@ -2274,7 +2294,8 @@ enum pf_status pf_synth_render(const pf_synth_params *params, uint64_t seed,
             for (int c = 0; c < 3; c++)
                 v[c] = (uint8_t)clampd(floor(p[c] + 0.5), 0, 255);
             if (format == PF_GRAY8) {
-                row[x] = (uint8_t)clampd(floor(0.299 * v[0] + 0.587 * v[1] + 0.114 * v[2] + 0.5), 0, 255);
+                double luma = 0.299 * v[0] + 0.587 * v[1] + 0.114 * v[2];
+                row[x] = (uint8_t)clampd(floor(luma + 0.5), 0, 255);
             } else {
                 uint8_t *o = row + x * bpp;
                 o[0] = v[0], o[1] = v[1], o[2] = v[2];
