@@ -56,6 +56,9 @@ HEADERS   := include/partfit.h $(wildcard src/*.h src/train/*.h src/cli/*.h test
 CORE_OBJ  := $(CORE_SRC:%.c=$(BUILD)/obj/%.o)
 TRAIN_OBJ := $(TRAIN_SRC:%.c=$(BUILD)/obj/%.o)
 CLI_OBJ   := $(CLI_SRC:%.c=$(BUILD)/obj/%.o) $(CLI_CXX:%.cpp=$(BUILD)/obj/%.o)
+CLI_MAIN  := $(BUILD)/obj/src/cli/main.o
+EVAL_CXX  := $(sort $(wildcard tests/eval/*.cpp))
+EVALS     := $(EVAL_CXX:tests/eval/%.cpp=$(BUILD)/eval/%)
 BENCH_CXX_OBJ := $(BENCH_CXX:%.cpp=$(BUILD)/obj/%.o)
 TESTS     := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%)
 BENCHES   := $(BENCH_SRC:tests/bench/%.c=$(BUILD)/bench/%)
@@ -65,6 +68,7 @@ STATIC := $(BUILD)/libpartfit.a
 SHARED := $(BUILD)/libpartfit.so.$(VERSION)
 SONAME := libpartfit.so.$(SOVERSION)
 TRAINLIB := $(BUILD)/libpartfit_train.a
+CLILIB := $(BUILD)/libpartfit_cli.a
 TOOL   := $(BUILD)/partfit
 PCFILE := $(BUILD)/partfit.pc
 
@@ -109,8 +113,14 @@ $(TRAINLIB): $(TRAIN_OBJ)
 	rm -f $@
 	ar rcs $@ $^
 
-$(TOOL): $(CLI_OBJ) $(TRAINLIB) $(STATIC)
-	$(CXX) $(SANITIZE) $(LDFLAGS) -o $@ $(CLI_OBJ) $(TRAINLIB) $(STATIC) $(OPENCV_LIBS) $(SVM_LIBS) -lm -lpthread
+# The tool's pieces other than main(), for the evaluation programs to reuse.
+$(CLILIB): $(filter-out $(CLI_MAIN),$(CLI_OBJ))
+	@mkdir -p $(dir $@)
+	rm -f $@
+	ar rcs $@ $^
+
+$(TOOL): $(CLI_MAIN) $(CLILIB) $(TRAINLIB) $(STATIC)
+	$(CXX) $(SANITIZE) $(LDFLAGS) -o $@ $(CLI_MAIN) $(CLILIB) $(TRAINLIB) $(STATIC) $(OPENCV_LIBS) $(SVM_LIBS) -lm -lpthread
 
 $(PCFILE): Makefile
 	@mkdir -p $(dir $@)
@@ -164,6 +174,21 @@ bench: $(BENCHES) $(TOOL)
 	@rm -f $(BUILD)/bench.txt
 	@for b in $(BENCHES); do $$b | tee -a $(BUILD)/bench.txt || exit 1; done
 	@echo "(written to $(BUILD)/bench.txt)"
+
+# ---- evaluation (a benchmark, not a test) --------------------------------------------------
+
+# The real photos live beside the repository in the development setup; eval skips them if absent.
+REAL_DATA ?= ../shared/data/real-rubik-dev/truth.json
+EVAL_REAL := $(if $(wildcard $(REAL_DATA)),--real $(REAL_DATA):21-40,)
+
+$(BUILD)/eval/%: tests/eval/%.cpp $(CLILIB) $(TRAINLIB) $(STATIC) $(HEADERS)
+	@mkdir -p $(dir $@)
+	$(CXX) $(CXXFLAGS_APP) -o $@ $< $(CLILIB) $(TRAINLIB) $(STATIC) $(OPENCV_LIBS) $(SVM_LIBS) -lm -lpthread
+
+eval: $(EVALS)
+	@rm -f $(BUILD)/eval.txt
+	$(BUILD)/eval/eval_corners $(EVAL_REAL) | tee -a $(BUILD)/eval.txt
+	@echo "(written to $(BUILD)/eval.txt)"
 
 # ---- fuzzing ------------------------------------------------------------------------------
 

@@ -16,6 +16,8 @@ typedef int (*pf_cli_command)(int argc, char **argv);
 
 int cmd_masks(int argc, char **argv);
 int cmd_features(int argc, char **argv);
+int cmd_train_corners(int argc, char **argv);
+int cmd_heatmap(int argc, char **argv);
 int cmd_svm_predict(int argc, char **argv); /* cmd_svm_predict.c */
 int cmd_synth(int argc, char **argv);       /* cmd_synth.c */
 
@@ -39,6 +41,15 @@ void cli_draw_circle(cli_image *image, double x, double y, double radius, uint32
                      int thickness); /* thickness < 0 fills */
 void cli_draw_text(cli_image *image, double x, double y, const char *text, double scale,
                    uint32_t rgb);
+
+/* Feature-bank options (--patch, --directions, --bands, --rings, --blur, --kind) into p:
+ * returns 1 if argv[*i] was one (and advances *i past its value), setting *bad if its value is
+ * missing or wrong. cli_feature_options_help describes them. */
+int cli_feature_option(int argc, char **argv, int *i, pf_feature_params *p, int *bad);
+extern const char cli_feature_options_help[];
+
+/* Blends a heatmap (any size; stretched) over an RGB canvas with opacity alpha. */
+void cli_draw_heatmap(cli_image *canvas, const pf_image *heat, double alpha);
 
 /* Reports "partfit CMD: what: status sentence" on stderr and returns 1. */
 int cli_fail(const char *cmd, const char *what, enum pf_status status);

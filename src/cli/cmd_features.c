@@ -5,9 +5,9 @@
 #include <string.h>
 
 #include "cli.h"
+#include "dataset.h"
 
-/* Feature options shared by the commands that make a bank; returns 1 if argv[*i] was one. */
-static int parse_feature_option(int argc, char **argv, int *i, pf_feature_params *p, int *bad)
+int cli_feature_option(int argc, char **argv, int *i, pf_feature_params *p, int *bad)
 {
     const char *opt = argv[*i];
     const char *val = *i + 1 < argc ? argv[*i + 1] : NULL;
@@ -46,7 +46,7 @@ static int parse_feature_option(int argc, char **argv, int *i, pf_feature_params
     return 1;
 }
 
-static const char feature_options_help[] =
+const char cli_feature_options_help[] =
     "  --patch N        patch size (odd; default 51)\n"
     "  --directions N   ray directions (default 45)\n"
     "  --bands N        radial bands per ray (default 6)\n"
@@ -64,11 +64,11 @@ int cmd_masks(int argc, char **argv)
         if (!strcmp(argv[i], "--help")) {
             printf("usage: partfit masks [--out masks.png] [feature options]\n"
                    "Draws every mask of the feature bank on a grid (the paper's Figure 2).\n%s",
-                   feature_options_help);
+                   cli_feature_options_help);
             return 0;
         } else if (!strcmp(argv[i], "--out") && i + 1 < argc) {
             out_path = argv[++i];
-        } else if (!parse_feature_option(argc, argv, &i, &params, &bad) || bad) {
+        } else if (!cli_feature_option(argc, argv, &i, &params, &bad) || bad) {
             fprintf(stderr, "partfit masks: bad option '%s' (see --help)\n", argv[i]);
             return 2;
         }
@@ -114,30 +114,83 @@ int cmd_masks(int argc, char **argv)
     return rc == 0 ? 0 : 1;
 }
 
+/* features --data ... --libsvm OUT: the sampled training vectors in libsvm's text format. */
+static int write_training_vectors(const cli_dataset_options *data, const pf_feature_params *params,
+                                  const char *out_path)
+{
+    pf_features *bank;
+    enum pf_status st = pf_features_new(params, &bank);
+    if (st != PF_OK)
+        return cli_fail("features", "feature parameters", st);
+    cli_dataset d;
+    pf_corner_sampling sampling;
+    pf_corner_sampling_default(&sampling);
+    pf_sample_set set = {0};
+    int rc = cli_dataset_load(data, &d);
+    pf_corner_image *views = rc == 0 ? malloc(d.n * sizeof *views) : NULL;
+    if (rc == 0 && views) {
+        cli_dataset_views(&d, views);
+        for (size_t i = 0; i < d.n && st == PF_OK; i++)
+            st = pf_sample_image(bank, &views[i], &sampling, i, &set);
+        FILE *out = st == PF_OK ? fopen(out_path, "w") : NULL;
+        if (st != PF_OK)
+            rc = cli_fail("features", "sampling", st);
+        else if (!out) {
+            fprintf(stderr, "partfit features: cannot write %s\n", out_path);
+            rc = 1;
+        } else {
+            st = pf_sample_set_write_libsvm(&set, out);
+            if (fclose(out) != 0 || st != PF_OK) {
+                fprintf(stderr, "partfit features: writing %s failed\n", out_path);
+                rc = 1;
+            } else
+                printf("%zu vectors of %zu features from %zu images written to %s\n", set.n,
+                       set.dim, d.n, out_path);
+        }
+    } else
+        rc = 1;
+    free(views);
+    pf_sample_set_free(&set);
+    cli_dataset_free(&d);
+    pf_features_free(bank);
+    return rc;
+}
+
 int cmd_features(int argc, char **argv)
 {
     pf_feature_params params;
     pf_feature_params_default(&params);
-    const char *image_path = NULL, *at = NULL;
+    const char *image_path = NULL, *at = NULL, *libsvm_out = NULL;
     int reference = 0, bad = 0;
+    cli_dataset_options data;
+    cli_dataset_options_default(&data);
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--help")) {
             printf("usage: partfit features IMAGE --at X,Y [--reference] [feature options]\n"
-                   "Prints the descriptor of pixel (X, Y), one component a line.\n"
-                   "  --reference      by the explicit masks (slow) instead of the fast path\n%s",
-                   feature_options_help);
+                   "       partfit features --data ANNOTATIONS[:A-B] ... [--synth N] --libsvm OUT.txt\n"
+                   "Prints the descriptor of pixel (X, Y), one component a line; or writes the\n"
+                   "training vectors train-corners would sample (label 1 corner, -1 not) in\n"
+                   "libsvm's format, for svm-train and grid.py.\n"
+                   "  --reference      by the explicit masks (slow) instead of the fast path\n"
+                   "  --size PX        (with --data) the cube size to sample at (default 80)\n%s",
+                   cli_feature_options_help);
             return 0;
+        } else if (cli_dataset_option(argc, argv, &i, &data)) {
+        } else if (!strcmp(argv[i], "--libsvm") && i + 1 < argc) {
+            libsvm_out = argv[++i];
         } else if (!strcmp(argv[i], "--at") && i + 1 < argc) {
             at = argv[++i];
         } else if (!strcmp(argv[i], "--reference")) {
             reference = 1;
         } else if (argv[i][0] != '-' && !image_path) {
             image_path = argv[i];
-        } else if (!parse_feature_option(argc, argv, &i, &params, &bad) || bad) {
+        } else if (!cli_feature_option(argc, argv, &i, &params, &bad) || bad) {
             fprintf(stderr, "partfit features: bad option '%s' (see --help)\n", argv[i]);
             return 2;
         }
     }
+    if (libsvm_out)
+        return write_training_vectors(&data, &params, libsvm_out);
     size_t x, y;
     if (!image_path || !at || cli_parse_xy(at, &x, &y) != 0) {
         fprintf(stderr, "usage: partfit features IMAGE --at X,Y (see --help)\n");

@@ -12,7 +12,9 @@ static const struct {
 } commands[] = {
     {"synth", cmd_synth, "synthetic scenes and their ground truth: synth --n N --seed S --out DIR"},
     {"masks", cmd_masks, "draw the feature bank's masks: masks [--out masks.png] [feature options]"},
-    {"features", cmd_features, "print one pixel's descriptor: features IMAGE --at X,Y"},
+    {"features", cmd_features, "one pixel's descriptor, or training vectors: features IMAGE --at X,Y | --data ANN --libsvm OUT"},
+    {"heatmap", cmd_heatmap, "the corner heatmap and its candidates: heatmap IMAGE --model M --out heat.png"},
+    {"train-corners", cmd_train_corners, "train the corner SVM with libsvm: train-corners --data ANN --out corner.model"},
     {"svm-predict", cmd_svm_predict,
      "libsvm's svm-predict: svm-predict [-b 0|1] [-q] test_file model_file output_file"},
 };
