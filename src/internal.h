@@ -32,6 +32,12 @@ void *pf__malloc(size_t n, size_t size);
 /* Wall-clock milliseconds from an arbitrary origin (C11 timespec_get), for stage timings. */
 double pf__now_ms(void);
 
+/* The whole of a file into a malloc'd buffer (*data, *size); PF_ERR_IO if it cannot be read,
+ * PF_ERR_SIZE beyond max_bytes, PF_ERR_NOMEM. The buffer has one spare byte, set to NUL. */
+enum pf_status pf__read_file(const char *path, size_t max_bytes, char **data, size_t *size);
+/* Writes size bytes to path; PF_ERR_IO on any failure, and then no file is left. */
+enum pf_status pf__write_file(const char *path, const void *data, size_t size);
+
 /* Every pixel finite? (PF_GRAYF32 inputs and float images from the user.) */
 bool pf__image_finite(const pf_image *image);
 

@@ -1,4 +1,5 @@
 /* Status strings, version, and the allocation helpers every stage shares. */
+#include <stdio.h>
 #include <stdlib.h>
 #include <time.h>
 
@@ -51,4 +52,59 @@ double pf__now_ms(void)
     if (timespec_get(&t, TIME_UTC) != TIME_UTC)
         return 0;
     return (double)t.tv_sec * 1e3 + (double)t.tv_nsec * 1e-6;
+}
+
+enum pf_status pf__read_file(const char *path, size_t max_bytes, char **data, size_t *size)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f)
+        return PF_ERR_IO;
+    size_t cap = 1 << 16, len = 0;
+    char *buf = malloc(cap + 1);
+    enum pf_status status = buf ? PF_OK : PF_ERR_NOMEM;
+    while (status == PF_OK) {
+        if (len == cap) {
+            if (cap >= max_bytes) {
+                status = PF_ERR_SIZE;
+                break;
+            }
+            size_t bigger_cap = cap > max_bytes / 2 ? max_bytes : cap * 2;
+            char *bigger = realloc(buf, bigger_cap + 1);
+            if (!bigger) {
+                status = PF_ERR_NOMEM;
+                break;
+            }
+            buf = bigger;
+            cap = bigger_cap;
+        }
+        size_t got = fread(buf + len, 1, cap - len, f);
+        len += got;
+        if (got == 0) {
+            if (ferror(f))
+                status = PF_ERR_IO;
+            break;
+        }
+    }
+    fclose(f);
+    if (status != PF_OK) {
+        free(buf);
+        return status;
+    }
+    buf[len] = '\0';
+    *data = buf;
+    *size = len;
+    return PF_OK;
+}
+
+enum pf_status pf__write_file(const char *path, const void *data, size_t size)
+{
+    FILE *f = fopen(path, "wb");
+    if (!f)
+        return PF_ERR_IO;
+    size_t put = fwrite(data, 1, size, f);
+    if (fclose(f) != 0 || put != size) {
+        remove(path);
+        return PF_ERR_IO;
+    }
+    return PF_OK;
 }

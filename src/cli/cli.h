@@ -18,6 +18,7 @@ int cmd_masks(int argc, char **argv);
 int cmd_features(int argc, char **argv);
 int cmd_train_corners(int argc, char **argv);
 int cmd_heatmap(int argc, char **argv);
+int cmd_reduce_svm(int argc, char **argv);
 int cmd_svm_predict(int argc, char **argv); /* cmd_svm_predict.c */
 int cmd_synth(int argc, char **argv);       /* cmd_synth.c */
 

@@ -160,7 +160,7 @@ int cmd_heatmap(int argc, char **argv)
             cli_draw_heatmap(&file, heat, 0.6);
             for (size_t i = 0; i < n; i++) {
                 cli_draw_circle(&file, cand[i].x, cand[i].y, 5, 0x00ff00, 2);
-                char label[16];
+                char label[24];
                 snprintf(label, sizeof label, "%zu", i + 1);
                 cli_draw_text(&file, cand[i].x + 6, cand[i].y - 6, label, 0.4, 0x00ff00);
             }

@@ -1,4 +1,5 @@
 /* partfit train-corners: the corner SVM and its prefilter, trained with libsvm. */
+#include <libsvm/svm.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -101,4 +102,50 @@ int cmd_train_corners(int argc, char **argv)
     pf_features_free(bank);
     free(pre_default);
     return rc != 0;
+}
+
+/* partfit reduce-svm: a reduced-set approximation of an RBF model. */
+int cmd_reduce_svm(int argc, char **argv)
+{
+    const char *in = NULL, *out = NULL;
+    size_t n = 100;
+    for (int i = 1; i < argc; i++) {
+        if (!strcmp(argv[i], "--help")) {
+            printf("usage: partfit reduce-svm --model IN --vectors N --out OUT\n"
+                   "Approximates a two-class RBF SVM by N vectors (the reduced-set method), written\n"
+                   "as an ordinary libsvm model: fewer vectors, less time at every pixel.\n");
+            return 0;
+        } else if (i + 1 < argc && !strcmp(argv[i], "--model"))
+            in = argv[++i];
+        else if (i + 1 < argc && !strcmp(argv[i], "--out"))
+            out = argv[++i];
+        else if (i + 1 < argc && !strcmp(argv[i], "--vectors"))
+            n = strtoul(argv[++i], NULL, 10);
+        else {
+            fprintf(stderr, "partfit reduce-svm: bad option '%s' (see --help)\n", argv[i]);
+            return 2;
+        }
+    }
+    if (!in || !out || n == 0) {
+        fprintf(stderr, "usage: partfit reduce-svm --model IN --vectors N --out OUT\n");
+        return 2;
+    }
+    pf_svm_model *check;
+    enum pf_status st = pf_svm_load_file(in, &check); /* partfit's strict reader first */
+    if (st != PF_OK)
+        return cli_fail("reduce-svm", in, st);
+    pf_svm_info info;
+    pf_svm_get_info(check, &info);
+    pf_svm_free(check);
+    struct svm_model *model = svm_load_model(in);
+    if (!model) {
+        fprintf(stderr, "partfit reduce-svm: libsvm cannot read %s\n", in);
+        return 1;
+    }
+    st = pf_reduce_rbf(model, info.dim, n, 1, out);
+    svm_free_and_destroy_model(&model);
+    if (st != PF_OK)
+        return cli_fail("reduce-svm", "reducing", st);
+    printf("%s: %zu support vectors reduced to %zu in %s\n", in, info.n_sv, n < info.n_sv ? n : info.n_sv, out);
+    return 0;
 }

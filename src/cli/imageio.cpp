@@ -8,9 +8,10 @@
 
 #include "cli.h"
 
-static cv::Scalar bgr(uint32_t rgb)
+/* A colour in the channel order of cli_image buffers, which are RGB (not OpenCV's BGR). */
+static cv::Scalar rgb_scalar(uint32_t rgb)
 {
-    return cv::Scalar(rgb & 0xff, (rgb >> 8) & 0xff, (rgb >> 16) & 0xff);
+    return cv::Scalar((rgb >> 16) & 0xff, (rgb >> 8) & 0xff, rgb & 0xff);
 }
 
 static cv::Mat wrap(cli_image *image)
@@ -97,7 +98,7 @@ extern "C" void cli_draw_line(cli_image *image, double x0, double y0, double x1,
     cv::Mat m = wrap(image);
     const int shift = 4; // sub-pixel coordinates
     cv::line(m, cv::Point((int)lround(x0 * 16), (int)lround(y0 * 16)),
-             cv::Point((int)lround(x1 * 16), (int)lround(y1 * 16)), bgr(rgb), thickness,
+             cv::Point((int)lround(x1 * 16), (int)lround(y1 * 16)), rgb_scalar(rgb), thickness,
              cv::LINE_AA, shift);
 }
 
@@ -106,7 +107,7 @@ extern "C" void cli_draw_circle(cli_image *image, double x, double y, double rad
 {
     cv::Mat m = wrap(image);
     cv::circle(m, cv::Point((int)lround(x * 16), (int)lround(y * 16)), (int)lround(radius * 16),
-               bgr(rgb), thickness < 0 ? cv::FILLED : thickness, cv::LINE_AA, 4);
+               rgb_scalar(rgb), thickness < 0 ? cv::FILLED : thickness, cv::LINE_AA, 4);
 }
 
 extern "C" void cli_draw_text(cli_image *image, double x, double y, const char *text, double scale,
@@ -116,6 +117,6 @@ extern "C" void cli_draw_text(cli_image *image, double x, double y, const char *
     cv::Point at((int)lround(x), (int)lround(y));
     cv::putText(m, text, at, cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar(0, 0, 0),
                 (int)(2 * scale + 2), cv::LINE_AA);
-    cv::putText(m, text, at, cv::FONT_HERSHEY_SIMPLEX, scale, bgr(rgb), (int)(scale + 1),
+    cv::putText(m, text, at, cv::FONT_HERSHEY_SIMPLEX, scale, rgb_scalar(rgb), (int)(scale + 1),
                 cv::LINE_AA);
 }

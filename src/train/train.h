@@ -81,6 +81,12 @@ enum pf_status pf_train_corners(const pf_features *bank, const pf_corner_image *
                                 const char *model_path, const char *prefilter_path,
                                 pf_corner_report *report);
 
+/* A reduced-set approximation with n_vectors vectors of a two-class RBF model (libsvm's), saved
+ * as a libsvm model to out_path (see reduce.c). dim: the features' count. */
+struct svm_model;
+enum pf_status pf_reduce_rbf(const struct svm_model *model, size_t dim, size_t n_vectors,
+                             uint64_t seed, const char *out_path);
+
 #ifdef __cplusplus
 }
 #endif
