@@ -129,9 +129,15 @@ enum pf_status pf_heatmap(const pf_features *features, const pf_svm_model *model
     status = row && margins && passed && scratch ? PF_OK : PF_ERR_NOMEM;
     if (status == PF_OK)
         status = pf_image_new(nx, ny, &heat);
-    if (status == PF_OK && params->prefilter)
+    if (status == PF_OK && params->prefilter && params->prefilter->kernel == PF_SVM_LINEAR)
         status = linear_weights(params->prefilter, params->part_label, dim, &w, &bias);
 
+    /* A linear prefilter is one dot product a pixel; any other is scored in fast mode. */
+    const int prefilter_linear = params->prefilter && params->prefilter->kernel == PF_SVM_LINEAR;
+    const int pre_sign = params->prefilter ? part_sign(params->prefilter, params->part_label) : 0;
+    if (status == PF_OK && params->prefilter && !prefilter_linear &&
+        (pre_sign == 0 || !params->prefilter->fast || (size_t)params->prefilter->max_index > dim))
+        status = PF_ERR_UNSUPPORTED;
     float lowest = FLT_MAX;
     for (size_t iy = 0; iy < ny && status == PF_OK; iy++) {
         t0 = pf__now_ms();
@@ -142,13 +148,21 @@ enum pf_status pf_heatmap(const pf_features *features, const pf_svm_model *model
             break;
         /* The cascade keeps the passing descriptors at the front of the row buffer. */
         size_t n = nx;
-        if (w) {
+        if (params->prefilter) {
+            if (!prefilter_linear) {
+                status = pf_svm_fast_decision(params->prefilter, row, nx, dim, margins, nx);
+                if (status != PF_OK)
+                    break;
+            }
             n = 0;
             for (size_t x = 0; x < nx; x++) {
                 const float *d = row + x * dim;
                 float score = bias;
-                for (size_t j = 0; j < dim; j++)
-                    score += w[j] * d[j];
+                if (prefilter_linear)
+                    for (size_t j = 0; j < dim; j++)
+                        score += w[j] * d[j];
+                else
+                    score = pre_sign * margins[x];
                 passed[x] = score > params->prefilter_threshold;
                 if (passed[x]) {
                     if (n != x)
@@ -172,7 +186,7 @@ enum pf_status pf_heatmap(const pf_features *features, const pf_svm_model *model
         st.svm_ms += pf__now_ms() - t2;
         float *dst = heat->data + iy * heat->stride;
         for (size_t x = 0, k = 0; x < nx; x++) {
-            if (w && !passed[x]) {
+            if (params->prefilter && !passed[x]) {
                 dst[x] = NAN; /* filled in below */
                 continue;
             }
@@ -181,7 +195,7 @@ enum pf_status pf_heatmap(const pf_features *features, const pf_svm_model *model
         }
         st.full_evaluated += n;
     }
-    if (status == PF_OK && w) {
+    if (status == PF_OK && params->prefilter) {
         if (st.full_evaluated == 0)
             lowest = 0;
         for (size_t i = 0; i < nx * ny; i++)

@@ -209,10 +209,24 @@ static void test_cascade(void **state)
     assert_true(filler <= lowest);
     pf_image_free(cascade);
 
-    /* The prefilter must be linear; the main model's labels must include the part label. */
+    /* An RBF prefilter works too: the model as its own prefilter, with the threshold at 0,
+     * scores exactly the pixels the full heatmap puts above 0, and those agree. */
     hp.prefilter = m;
-    assert_int_equal(pf_heatmap(f, m, im, &hp, &cascade, NULL), PF_ERR_UNSUPPORTED);
-    assert_null(cascade);
+    hp.prefilter_threshold = 0;
+    assert_int_equal(pf_heatmap(f, m, im, &hp, &cascade, &st), PF_OK);
+    size_t above = 0;
+    for (size_t i = 0; i < 120 * 100; i++)
+        if (full->data[i] > 0) {
+            above++;
+            assert_true(cascade->data[i] == full->data[i]);
+        }
+    assert_int_equal(st.full_evaluated, above);
+    pf_image_free(cascade);
+    /* The main model's labels must include the part label, and the prefilter's too. */
+    hp.part_label = -1;
+    hp.prefilter = lin;
+    assert_int_equal(pf_heatmap(f, m, im, &hp, &cascade, NULL), PF_OK); /* both have -1 */
+    pf_image_free(cascade);
     hp.prefilter = NULL;
     hp.part_label = 7;
     assert_int_equal(pf_heatmap(f, m, im, &hp, &cascade, NULL), PF_ERR_MISMATCH);

@@ -3,6 +3,7 @@
 #define PF_CLI_H
 
 #include <stddef.h>
+#include <stdio.h>
 #include <stdint.h>
 
 #include "partfit.h"
@@ -19,6 +20,8 @@ int cmd_features(int argc, char **argv);
 int cmd_train_corners(int argc, char **argv);
 int cmd_heatmap(int argc, char **argv);
 int cmd_reduce_svm(int argc, char **argv);
+int cmd_detect(int argc, char **argv);
+int cmd_bundle(int argc, char **argv);
 int cmd_svm_predict(int argc, char **argv); /* cmd_svm_predict.c */
 int cmd_synth(int argc, char **argv);       /* cmd_synth.c */
 
@@ -51,6 +54,13 @@ extern const char cli_feature_options_help[];
 
 /* Blends a heatmap (any size; stretched) over an RGB canvas with opacity alpha. */
 void cli_draw_heatmap(cli_image *canvas, const pf_image *heat, double alpha);
+
+/* Detections as one line of the end-to-end JSON layout (image may be NULL: null). */
+void cli_print_detections_json(FILE *out, const char *image, size_t width, size_t height,
+                               const pf_detections *detections);
+/* An object's wireframe (cubes: outline and the front vertex's three edges), its corners
+ * (observed filled, predicted hollow) and its score; best in green, others in yellow. */
+void cli_draw_object(cli_image *canvas, const pf_object *object, int best);
 
 /* Reports "partfit CMD: what: status sentence" on stderr and returns 1. */
 int cli_fail(const char *cmd, const char *what, enum pf_status status);

@@ -10,6 +10,8 @@ static const struct {
     pf_cli_command run;
     const char *summary;
 } commands[] = {
+    {"detect", cmd_detect, "find cubes: detect [--model cube.pfd] [--json] [--overlay OUT.png] IMAGE..."},
+    {"bundle", cmd_bundle, "a detector file from its parts: bundle --corner-svm M --shape S --out cube.pfd"},
     {"synth", cmd_synth, "synthetic scenes and their ground truth: synth --n N --seed S --out DIR"},
     {"masks", cmd_masks, "draw the feature bank's masks: masks [--out masks.png] [feature options]"},
     {"features", cmd_features, "one pixel's descriptor, or training vectors: features IMAGE --at X,Y | --data ANN --libsvm OUT"},

@@ -1,0 +1,348 @@
+/* partfit detect: pixels to cubes; partfit bundle: a detector file from its parts. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "cli.h"
+
+#ifndef PF_DATADIR
+#define PF_DATADIR "/usr/local/share/partfit"
+#endif
+
+static const char detect_usage[] =
+    "usage: partfit detect [--model FILE] [--json] [--overlay OUT.png] [--heatmap OUT.png] IMAGE...\n"
+    "Finds cubes: corner heatmap, candidates, exact shape search. With --json one JSON object\n"
+    "a line per image on stdout; else a readable summary. Errors go to stderr (exit status 1).\n"
+    "  --model FILE         a detector bundle (default: $PARTFIT_MODEL, ./models/cube.pfd, or\n"
+    "                       the installed " PF_DATADIR "/cube.pfd)\n"
+    "  --overlay OUT.png    the image with each cube's wireframe, corners and score\n"
+    "  --heatmap OUT.png    the corner heatmap of the level that found the best cube\n"
+    "                       (with several images, %d in either name is the image's number)\n"
+    "  --threshold T        detection threshold on the search objective (default: the bundle's)\n"
+    "  -K N                 candidates a pyramid level (default 30)\n"
+    "  --max-missing N      corners a cube may miss (default 3)\n"
+    "  --min-size F --max-size F   cube sizes searched, over the image's shorter side\n"
+    "                       (default 0.2 and 0.9)\n"
+    "  --full               the full heatmap instead of the cascade\n"
+    "  --exact              exact-mode SVM (libsvm's values; slow)\n"
+    "  --quiet              no progress bar\n";
+
+/* The bundle the tool uses when none is named. */
+static const char *default_model(const char *argv0, char *buf, size_t cap)
+{
+    const char *env = getenv("PARTFIT_MODEL");
+    if (env && *env)
+        return env;
+    if (access("models/cube.pfd", R_OK) == 0)
+        return "models/cube.pfd";
+    /* Beside the tool in a build tree: build/partfit -> models/cube.pfd. */
+    const char *slash = strrchr(argv0, '/');
+    if (slash && (size_t)(slash - argv0) + 32 < cap) {
+        snprintf(buf, cap, "%.*s/../models/cube.pfd", (int)(slash - argv0), argv0);
+        if (access(buf, R_OK) == 0)
+            return buf;
+    }
+    return PF_DATADIR "/cube.pfd";
+}
+
+/* A file name for image i: the pattern with %d replaced, or as it is. */
+static void name_for(const char *pattern, size_t i, char *buf, size_t cap)
+{
+    const char *p = strstr(pattern, "%d");
+    if (!p)
+        snprintf(buf, cap, "%s", pattern);
+    else
+        snprintf(buf, cap, "%.*s%zu%s", (int)(p - pattern), pattern, i, p + 2);
+}
+
+static void json_string(FILE *out, const char *s)
+{
+    fputc('"', out);
+    for (; *s; s++) {
+        unsigned char c = (unsigned char)*s;
+        if (c == '"' || c == '\\')
+            fprintf(out, "\\%c", c);
+        else if (c < 0x20)
+            fprintf(out, "\\u%04x", c);
+        else
+            fputc(c, out);
+    }
+    fputc('"', out);
+}
+
+/* The JSON layout of the end-to-end detector (one object, one line). */
+void cli_print_detections_json(FILE *out, const char *image, size_t width, size_t height,
+                               const pf_detections *r)
+{
+    fprintf(out, "{\"image\": ");
+    if (image)
+        json_string(out, image);
+    else
+        fprintf(out, "null");
+    fprintf(out, ", \"width\": %zu, \"height\": %zu, \"detections\": [", width, height);
+    for (size_t i = 0; i < r->n_objects; i++) {
+        const pf_object *o = &r->objects[i];
+        fprintf(out, "%s{\"model\": ", i ? ", " : "");
+        json_string(out, o->model);
+        fprintf(out, ", \"score\": %.6g, \"shape_score\": %.6g, \"confidence\": %.6g, \"points\": [",
+                o->score, o->shape_score, o->confidence);
+        for (size_t j = 0; j < o->n_points; j++)
+            fprintf(out, "%s[%.2f, %.2f]", j ? ", " : "", o->points[j][0], o->points[j][1]);
+        fprintf(out, "], \"observed\": [");
+        for (size_t j = 0; j < o->n_points; j++)
+            fprintf(out, "%s%s", j ? ", " : "", o->observed[j] ? "true" : "false");
+        fprintf(out, "], \"map\": [");
+        for (int r2 = 0; r2 < 2; r2++) {
+            fprintf(out, "%s[", r2 ? ", " : "");
+            for (size_t c = 0; c < o->map_cols; c++)
+                fprintf(out, "%s%.6g", c ? ", " : "", o->map[r2][c]);
+            fprintf(out, "]");
+        }
+        fprintf(out, "]}");
+    }
+    const pf_detect_timing *t = &r->timing;
+    fprintf(out,
+            "], \"timing_ms\": {\"features\": %.2f, \"svm\": %.2f, \"candidates\": %.2f, "
+            "\"search\": %.2f, \"total\": %.2f}}\n",
+            t->features_ms, t->svm_ms, t->candidates_ms, t->search_ms, t->total_ms);
+}
+
+/* A cube's wireframe: the outline 1..6, and the front vertex 0 joined to 1, 3 and 5. */
+static const int cube_edges[9][2] = {{1, 2}, {2, 3}, {3, 4}, {4, 5}, {5, 6}, {6, 1},
+                                     {0, 1}, {0, 3}, {0, 5}};
+
+void cli_draw_object(cli_image *canvas, const pf_object *o, int best)
+{
+    const uint32_t colour = best ? 0x30ff60 : 0xffd030;
+    const double size = fmax(canvas->width, canvas->height);
+    const int thick = size > 900 ? 3 : 2;
+    if (o->n_points == 7)
+        for (int e = 0; e < 9; e++) {
+            const double *a = o->points[cube_edges[e][0]], *b = o->points[cube_edges[e][1]];
+            cli_draw_line(canvas, a[0], a[1], b[0], b[1], colour, thick);
+        }
+    for (size_t j = 0; j < o->n_points; j++)
+        cli_draw_circle(canvas, o->points[j][0], o->points[j][1], thick * 2.5, o->observed[j] ? 0xff3030 : 0xffffff,
+                        o->observed[j] ? -1 : thick);
+    char text[64];
+    snprintf(text, sizeof text, "%s %.2f", o->model, o->score);
+    double top = o->points[0][1], left = o->points[0][0];
+    for (size_t j = 0; j < o->n_points; j++) {
+        top = fmin(top, o->points[j][1]);
+        left = fmin(left, o->points[j][0]);
+    }
+    cli_draw_text(canvas, left, top - 8 > 12 ? top - 8 : 12, text, size / 1200.0 + 0.3, colour);
+}
+
+static void progress(size_t done, size_t total)
+{
+    const int width = 30;
+    int filled = (int)(width * done / (total ? total : 1));
+    fprintf(stderr, "\r[%.*s%*s] %zu/%zu", filled, "##############################", width - filled, "",
+            done, total);
+    if (done == total)
+        fputc('\n', stderr);
+    fflush(stderr);
+}
+
+int cmd_detect(int argc, char **argv)
+{
+    const char *model_path = NULL, *overlay = NULL, *heatmap = NULL;
+    int json = 0, quiet = 0;
+    pf_detect_options opt;
+    pf_detect_options_default(&opt);
+    const char **images = malloc((size_t)argc * sizeof *images);
+    size_t n_images = 0;
+    if (!images)
+        return 1;
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        int v = i + 1 < argc;
+        if (!strcmp(a, "--help")) {
+            fputs(detect_usage, stdout);
+            free(images);
+            return 0;
+        } else if (!strcmp(a, "--json")) {
+            json = 1;
+        } else if (!strcmp(a, "--quiet")) {
+            quiet = 1;
+        } else if (!strcmp(a, "--full")) {
+            opt.cascade = 0;
+        } else if (!strcmp(a, "--exact")) {
+            opt.exact = 1;
+        } else if (v && !strcmp(a, "--model")) {
+            model_path = argv[++i];
+        } else if (v && !strcmp(a, "--overlay")) {
+            overlay = argv[++i];
+        } else if (v && !strcmp(a, "--heatmap")) {
+            heatmap = argv[++i];
+        } else if (v && !strcmp(a, "--threshold")) {
+            opt.threshold = atof(argv[++i]);
+        } else if (v && !strcmp(a, "-K")) {
+            opt.max_candidates = strtoul(argv[++i], NULL, 10);
+        } else if (v && !strcmp(a, "--max-missing")) {
+            opt.max_missing = strtoul(argv[++i], NULL, 10);
+        } else if (v && !strcmp(a, "--min-size")) {
+            opt.min_size = atof(argv[++i]);
+        } else if (v && !strcmp(a, "--max-size")) {
+            opt.max_size = atof(argv[++i]);
+        } else if (a[0] != '-' || !strcmp(a, "-")) {
+            images[n_images++] = a;
+        } else {
+            fprintf(stderr, "partfit detect: bad option '%s' (see --help)\n", a);
+            free(images);
+            return 2;
+        }
+    }
+    if (n_images == 0) {
+        fprintf(stderr, "partfit detect: no image given (see --help)\n");
+        free(images);
+        return 2;
+    }
+    char buf[4096];
+    if (!model_path)
+        model_path = default_model(argv[0] ? argv[0] : "", buf, sizeof buf);
+    pf_detector *det;
+    enum pf_status st = pf_detector_load_file(model_path, &det);
+    if (st != PF_OK) {
+        free(images);
+        return cli_fail("detect", model_path, st);
+    }
+    opt.keep_heatmap = heatmap != NULL;
+    const int show_progress = !quiet && n_images > 1 && isatty(2);
+    int failures = 0;
+    for (size_t i = 0; i < n_images; i++) {
+        cli_image img;
+        if (cli_image_load(images[i], &img) != 0) {
+            failures++;
+            continue;
+        }
+        pf_image_view view = cli_image_view(&img);
+        pf_detections *r;
+        st = pf_detect(det, &view, &opt, &r);
+        if (st != PF_OK) {
+            cli_fail("detect", images[i], st);
+            failures++;
+            cli_image_release(&img);
+            continue;
+        }
+        if (json) {
+            cli_print_detections_json(stdout, images[i], img.width, img.height, r);
+        } else {
+            printf("%s: %zu cube%s (%zux%zu, %.0f ms)\n", images[i], r->n_objects,
+                   r->n_objects == 1 ? "" : "s", img.width, img.height, r->timing.total_ms);
+            for (size_t k = 0; k < r->n_objects; k++) {
+                const pf_object *o = &r->objects[k];
+                size_t seen = 0;
+                for (size_t j = 0; j < o->n_points; j++)
+                    seen += o->observed[j];
+                printf("  %s score %.3f (shape %.3f, corners %.3f), %zu of %zu corners seen:", o->model,
+                       o->score, o->shape_score, o->confidence, seen, o->n_points);
+                for (size_t j = 0; j < o->n_points; j++)
+                    printf(" (%.1f, %.1f)%s", o->points[j][0], o->points[j][1], o->observed[j] ? "" : "?");
+                printf("\n");
+            }
+        }
+        char name[4096];
+        if (heatmap && r->heatmap) {
+            cli_image canvas;
+            if (cli_image_alloc(&canvas, img.width, img.height, 3) == 0) {
+                memcpy(canvas.data, img.data, img.width * img.height * 3);
+                cli_draw_heatmap(&canvas, r->heatmap, 0.65);
+                name_for(heatmap, i, name, sizeof name);
+                failures += cli_image_save(name, &canvas) != 0;
+                cli_image_release(&canvas);
+            }
+        }
+        if (overlay) {
+            for (size_t k = r->n_objects; k-- > 0;)
+                cli_draw_object(&img, &r->objects[k], k == 0);
+            name_for(overlay, i, name, sizeof name);
+            failures += cli_image_save(name, &img) != 0;
+        }
+        pf_detections_free(r);
+        cli_image_release(&img);
+        if (show_progress)
+            progress(i + 1, n_images);
+    }
+    pf_detector_free(det);
+    free(images);
+    return failures ? 1 : 0;
+}
+
+int cmd_bundle(int argc, char **argv)
+{
+    pf_detector_desc desc;
+    memset(&desc, 0, sizeof desc);
+    pf_feature_params_default(&desc.features);
+    desc.train_size = 80;
+    const char *svm_path = NULL, *pre_path = NULL, *out = NULL, *shape_paths[PF_DETECTOR_MAX_SHAPES];
+    size_t n_shapes = 0;
+    int bad = 0;
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        int v = i + 1 < argc;
+        if (!strcmp(a, "--help")) {
+            printf("usage: partfit bundle --corner-svm M [--prefilter P --prefilter-threshold T]\n"
+                   "       --shape S [--shape S2 ...] [--train-size PX] [--threshold T] --out cube.pfd\n"
+                   "Puts a detector together: the corner SVM (and its cascade prefilter), the\n"
+                   "feature parameters it was trained with (feature options), the cube size it\n"
+                   "was trained at, and shape models. Checks that the parts fit together.\n%s",
+                   cli_feature_options_help);
+            return 0;
+        } else if (cli_feature_option(argc, argv, &i, &desc.features, &bad) && !bad) {
+        } else if (v && !strcmp(a, "--corner-svm")) {
+            svm_path = argv[++i];
+        } else if (v && !strcmp(a, "--prefilter")) {
+            pre_path = argv[++i];
+        } else if (v && !strcmp(a, "--prefilter-threshold")) {
+            desc.prefilter_threshold = atof(argv[++i]);
+        } else if (v && !strcmp(a, "--shape") && n_shapes < PF_DETECTOR_MAX_SHAPES) {
+            shape_paths[n_shapes++] = argv[++i];
+        } else if (v && !strcmp(a, "--train-size")) {
+            desc.train_size = atof(argv[++i]);
+        } else if (v && !strcmp(a, "--threshold")) {
+            desc.threshold = atof(argv[++i]);
+        } else if (v && !strcmp(a, "--out")) {
+            out = argv[++i];
+        } else {
+            fprintf(stderr, "partfit bundle: bad option '%s' (see --help)\n", a);
+            return 2;
+        }
+    }
+    if (!svm_path || !out || n_shapes == 0) {
+        fprintf(stderr, "partfit bundle: --corner-svm, --shape and --out are required (see --help)\n");
+        return 2;
+    }
+    pf_svm_model *svm = NULL, *pre = NULL;
+    pf_shape *shapes[PF_DETECTOR_MAX_SHAPES] = {0};
+    pf_detector *det = NULL;
+    const char *what = svm_path;
+    enum pf_status st = pf_svm_load_file(svm_path, &svm);
+    if (st == PF_OK && pre_path)
+        st = pf_svm_load_file(what = pre_path, &pre);
+    for (size_t k = 0; k < n_shapes && st == PF_OK; k++)
+        st = pf_shape_load_file(what = shape_paths[k], &shapes[k]);
+    if (st == PF_OK) {
+        desc.corner_svm = svm;
+        desc.prefilter = pre;
+        desc.n_shapes = n_shapes;
+        for (size_t k = 0; k < n_shapes; k++)
+            desc.shapes[k] = shapes[k];
+        what = "the parts together";
+        st = pf_detector_new(&desc, &det);
+    }
+    if (st == PF_OK)
+        st = pf_detector_save_file(det, what = out);
+    int rc = st == PF_OK ? 0 : cli_fail("bundle", what, st);
+    if (rc == 0)
+        printf("wrote %s\n", out);
+    pf_detector_free(det);
+    pf_svm_free(svm);
+    pf_svm_free(pre);
+    for (size_t k = 0; k < n_shapes; k++)
+        pf_shape_free(shapes[k]);
+    return rc;
+}
