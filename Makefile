@@ -72,7 +72,7 @@ CLILIB := $(BUILD)/libpartfit_cli.a
 TOOL   := $(BUILD)/partfit
 PCFILE := $(BUILD)/partfit.pc
 
-.PHONY: all lib test check-tests wasm-check asan ubsan bench fuzz wasm install uninstall deps clean demo eval serve
+.PHONY: all lib test check-tests wasm-check asan ubsan bench fuzz wasm web install uninstall deps clean demo eval serve
 .DEFAULT_GOAL := all
 
 all: $(STATIC) $(BUILD)/libpartfit.so $(TOOL) $(PCFILE)
@@ -152,6 +152,40 @@ wasm-check:
 	  $(EMCC) -std=c11 -O2 -msimd128 -ffp-contract=off $(WARNINGS) -Werror -Iinclude -Isrc \
 	    -DPF_BUILDING_LIBRARY -c $$f -o $(BUILD)/wasm-check/$$(basename $$f .c).o || exit 1; \
 	done; echo "wasm-check: $(words $(CORE_SRC)) core files compile with emcc -Werror"
+
+# The core and wasm/glue.c as one modular script + .wasm pair; wasm/partfit.js (the JS API)
+# is appended to Emscripten's output. (wasm-check holds the core to -Werror.)
+WASM_OUT := $(BUILD)/wasm/partfit.js
+WASM_EXPORTS := _malloc,_free,_pf_version,_pf_status_str,_pf_detector_load_buffer,_pf_detector_free,_pf_detections_free
+
+wasm: $(WASM_OUT)
+
+$(WASM_OUT): $(CORE_SRC) $(wildcard wasm/*.c) wasm/partfit.js $(HEADERS)
+	@mkdir -p $(dir $@)
+	$(EMCC) -std=c11 -O3 -msimd128 -ffp-contract=off -fno-math-errno $(WARNINGS) -Iinclude -Isrc \
+	  $(CORE_SRC) $(wildcard wasm/*.c) -sMODULARIZE=1 -sEXPORT_NAME=createPartfitModule \
+	  -sALLOW_MEMORY_GROWTH=1 -sENVIRONMENT=web,worker,node -sEXPORTED_FUNCTIONS=$(WASM_EXPORTS) \
+	  -sEXPORTED_RUNTIME_METHODS=UTF8ToString --extern-post-js wasm/partfit.js -o $@
+
+# The demo page in $(BUILD)/web: web/'s page, the module, the detector and example pictures
+# (synthetic scenes, and OpenCV's blox.jpg when opencv-doc is installed). make serve serves it.
+WEB_DIR   := $(BUILD)/web
+WEB_MODEL ?= models/cube.pfd
+BLOX_JPG  := /usr/share/doc/opencv-doc/examples/data/blox.jpg
+PORT      ?= 8080
+
+web: $(WEB_DIR)/index.html
+
+$(WEB_DIR)/index.html: $(wildcard web/*) $(WASM_OUT) $(TOOL) $(wildcard $(WEB_MODEL))
+	@mkdir -p $(WEB_DIR)/examples
+	cp web/style.css web/app.js web/worker.js $(WASM_OUT) $(BUILD)/wasm/partfit.wasm $(WEB_DIR)/
+	$(TOOL) synth --n 3 --seed 8 --width 480 --height 360 --out $(WEB_DIR)/examples > /dev/null
+	if [ -f $(WEB_MODEL) ]; then cp $(WEB_MODEL) $(WEB_DIR)/cube.pfd; fi
+	if [ -f $(BLOX_JPG) ]; then cp $(BLOX_JPG) $(WEB_DIR)/examples/; fi
+	cp web/index.html $@
+
+serve: $(WEB_DIR)/index.html
+	node web/serve.js $(WEB_DIR) $(PORT)
 
 test: check-tests wasm-check
 

@@ -1,0 +1,235 @@
+/*
+ * partfit's JavaScript API over the WebAssembly build. make wasm appends this file to
+ * Emscripten's output (--extern-post-js), so build/wasm/partfit.js is one script, with
+ * build/wasm/partfit.wasm beside it, for Node (require), a page (<script>) or a worker
+ * (importScripts):
+ *
+ *   const pf = await createPartfit();            // Node reads partfit.wasm beside this file
+ *   const det = pf.loadDetector(bytes);          // a "partfit-detector 1" bundle
+ *   const r = det.detect(imageData, {threshold: 0, maxCandidates: 30, heatmap: true});
+ *   // r.objects[i].points, .observed, .score; r.candidates; r.heatmap.rgba; r.timings
+ *   det.free();
+ *
+ * Failures throw a PartfitError whose .status is the core's enum pf_status.
+ */
+/* global createPartfitModule */
+(function (root) {
+  'use strict';
+
+  const isNode = typeof process === 'object' && process.versions && process.versions.node &&
+    typeof window === 'undefined' && typeof importScripts !== 'function';
+
+  class PartfitError extends Error {
+    constructor(status, message) {
+      super(message);
+      this.name = 'PartfitError';
+      this.status = status;
+    }
+  }
+
+  // JS option names and the C glue's: the glue lists its own order (pfw_option_names).
+  const OPTION_KEYS = {
+    minSize: 'min_size', maxSize: 'max_size', levelRatio: 'level_ratio',
+    maxCandidates: 'max_candidates', candidateThreshold: 'candidate_threshold',
+    minDistance: 'min_distance', maxMissing: 'max_missing', threshold: 'threshold',
+    confidenceWeight: 'confidence_weight', maxObjects: 'max_objects', cascade: 'cascade',
+    exact: 'exact', heatmap: 'keep_heatmap',
+  };
+
+  // Synthetic scene effects, as in the header's PF_SYNTH_* bits.
+  const SYNTH_EFFECTS = {
+    textures: 0x001, shadows: 0x002, bevels: 0x004, edges: 0x008, clutter: 0x010,
+    occluders: 0x020, blur: 0x040, noise: 0x080, jpeg: 0x100,
+  };
+  const SYNTH_ALL = 0x1ff;
+
+  function toBytes(data) {
+    if (typeof data === 'string') return new TextEncoder().encode(data);
+    if (data instanceof ArrayBuffer) return new Uint8Array(data);
+    if (ArrayBuffer.isView(data)) return new Uint8Array(data.buffer, data.byteOffset, data.byteLength);
+    throw new TypeError('expected a string, an ArrayBuffer or a typed array');
+  }
+
+  function wrap(M) {
+    const statusText = (st) => M.UTF8ToString(M._pf_status_str(st));
+    const check = (st, what) => {
+      if (st !== 0) throw new PartfitError(st, `${what}: ${statusText(st)}`);
+    };
+    const optionIndex = new Map(M.UTF8ToString(M._pfw_option_names()).split(',')
+      .filter(Boolean).map((name, i) => [name, i]));
+    for (const cName of Object.values(OPTION_KEYS)) {
+      if (!optionIndex.has(cName)) throw new Error(`partfit glue lacks the option ${cName}`);
+    }
+
+    // One call's scratch: allocations freed together, whatever happens in between.
+    function withScratch(fn) {
+      const ptrs = [];
+      const alloc = (bytes) => {
+        const p = M._malloc(Math.max(1, bytes));
+        if (!p) throw new PartfitError(4, 'out of memory');
+        ptrs.push(p);
+        return p;
+      };
+      try {
+        return fn(alloc);
+      } finally {
+        for (const p of ptrs) M._free(p);
+      }
+    }
+
+    // Memory may grow during any call; HEAP views must be taken afterwards, every time.
+    const u8 = () => M.HEAPU8;
+    const u32 = () => M.HEAPU32;
+
+    function takeString(ptr) {
+      if (!ptr) throw new PartfitError(4, 'out of memory');
+      try {
+        return M.UTF8ToString(ptr);
+      } finally {
+        M._free(ptr);
+      }
+    }
+
+    class Detector {
+      constructor(ptr) {
+        this._ptr = ptr;
+        this.info = JSON.parse(takeString(M._pfw_detector_json(ptr)));
+      }
+
+      _live() {
+        if (!this._ptr) throw new PartfitError(1, 'the detector was freed');
+        return this._ptr;
+      }
+
+      /*
+       * image: {data, width, height} with RGBA bytes (an ImageData, or the same shape).
+       * opts: minSize, maxSize, levelRatio, maxCandidates (K), candidateThreshold, minDistance,
+       * maxMissing, threshold, confidenceWeight, maxObjects, cascade, exact, heatmap (also the
+       * heatmap's colour range: heatmapRange [lo, hi], default [-1, 1]).
+       */
+      detect(image, opts = {}) {
+        const det = this._live();
+        const {width, height} = image;
+        const data = toBytes(image.data);
+        if (!Number.isInteger(width) || !Number.isInteger(height) || width <= 0 || height <= 0 ||
+            data.length < width * height * 4) {
+          throw new PartfitError(3, 'detect: the image needs width * height * 4 RGBA bytes');
+        }
+        return withScratch((alloc) => {
+          const optsPtr = alloc(8 * optionIndex.size);
+          const values = new Float64Array(optionIndex.size).fill(NaN);
+          for (const [jsName, cName] of Object.entries(OPTION_KEYS)) {
+            const v = opts[jsName];
+            if (v === undefined || v === null) continue;
+            values[optionIndex.get(cName)] = Number(v);
+          }
+          const pixels = alloc(width * height * 4);
+          const outPtr = alloc(4);
+          M.HEAPF64.set(values, optsPtr / 8);
+          u8().set(data.subarray(0, width * height * 4), pixels);
+          check(M._pfw_detect(det, pixels, width, height, optsPtr, outPtr), 'detect');
+          const res = u32()[outPtr / 4];
+          try {
+            return readResult(res, width, height, opts.heatmapRange || [-1, 1], alloc);
+          } finally {
+            M._pf_detections_free(res);
+          }
+        });
+      }
+
+      free() {
+        if (this._ptr) M._pf_detector_free(this._ptr);
+        this._ptr = 0;
+      }
+    }
+
+    function readResult(res, width, height, range, alloc) {
+      const r = JSON.parse(takeString(M._pfw_detections_json(res)));
+      r.width = width;
+      r.height = height;
+      if (r.heatmap) {
+        const n = r.heatmap.width * r.heatmap.height;
+        const vals = alloc(4 * n);
+        const rgba = alloc(4 * n);
+        check(M._pfw_heatmap_values(res, vals, n), 'heatmap');
+        check(M._pfw_heatmap_rgba(res, range[0], range[1], rgba, 4 * n), 'heatmap');
+        r.heatmap.values = new Float32Array(M.HEAPF32.buffer, vals, n).slice();
+        r.heatmap.rgba = new Uint8ClampedArray(M.HEAPU8.buffer, rgba, 4 * n).slice();
+      }
+      return r;
+    }
+
+    return {
+      PartfitError,
+      version: M.UTF8ToString(M._pf_version()),
+      statusText,
+
+      loadDetector(bundle) {
+        const bytes = toBytes(bundle);
+        return withScratch((alloc) => {
+          const buf = alloc(bytes.length);
+          const outPtr = alloc(4);
+          u8().set(bytes, buf);
+          check(M._pf_detector_load_buffer(buf, bytes.length, outPtr), 'loadDetector');
+          return new Detector(u32()[outPtr / 4]);
+        });
+      },
+
+      /*
+       * A synthetic scene (pf_synth_render with default parameters but these):
+       * {seed, width = 640, height = 480, effects = 'all' or a list like ['textures', 'noise']}.
+       * Gives {width, height, data (RGBA, ready for an ImageData), kind, objects: [{isCube,
+       * corners: 7 [x, y] (front vertex, then the outline counter-clockwise), visible, size}]}.
+       */
+      synth({seed = 0, width = 640, height = 480, effects = 'all'} = {}) {
+        let bits = SYNTH_ALL;
+        if (Array.isArray(effects)) {
+          bits = 0;
+          for (const e of effects) {
+            if (!(e in SYNTH_EFFECTS)) throw new PartfitError(2, `synth: unknown effect ${e}`);
+            bits |= SYNTH_EFFECTS[e];
+          }
+        }
+        if (!Number.isInteger(width) || !Number.isInteger(height) || width <= 0 || height <= 0 ||
+            width > 4096 || height > 4096) {
+          throw new PartfitError(3, 'synth: width and height must be 16..4096');
+        }
+        return withScratch((alloc) => {
+          const pixels = alloc(width * height * 4);
+          const truthPtr = alloc(4);
+          check(M._pfw_synth(seed, width, height, bits, pixels, truthPtr), 'synth');
+          const truth = JSON.parse(takeString(u32()[truthPtr / 4]));
+          const data = new Uint8ClampedArray(M.HEAPU8.buffer, pixels, width * height * 4).slice();
+          return {width, height, data, ...truth};
+        });
+      },
+
+      // Bytes of the module's memory, and of malloc's blocks in use (flat across detections).
+      memoryBytes: () => M.HEAPU8.length,
+      heapInUse: () => M._pfw_heap_in_use() >>> 0,
+
+      module: M,
+    };
+  }
+
+  /*
+   * Loads the module. options: wasmBinary (the .wasm's bytes), or locateFile (Emscripten's:
+   * name -> URL); in Node the .wasm beside this script is read (Node's fetch cannot read paths).
+   */
+  async function createPartfit(options = {}) {
+    const moduleArgs = {};
+    if (options.wasmBinary) moduleArgs.wasmBinary = toBytes(options.wasmBinary);
+    else if (isNode) {
+      moduleArgs.wasmBinary = require('fs').readFileSync(require('path').join(__dirname, 'partfit.wasm'));
+    }
+    if (options.locateFile) moduleArgs.locateFile = options.locateFile;
+    return wrap(await createPartfitModule(moduleArgs));
+  }
+
+  if (typeof module === 'object' && module.exports) {
+    module.exports = {createPartfit, createPartfitModule, PartfitError};
+  } else {
+    root.createPartfit = createPartfit;
+    root.PartfitError = PartfitError;
+  }
+})(typeof globalThis !== 'undefined' ? globalThis : this);

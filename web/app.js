@@ -1,0 +1,515 @@
+/*
+ * The demo page: pictures in (examples, files, drops, the webcam, random scenes from pf_synth),
+ * detection in worker.js, and the picture drawn back with the heatmap, the candidate corners
+ * and each cube's wireframe and score. window.partfitDemo is what the browser test and the
+ * benchmark drive.
+ */
+'use strict';
+
+(() => {
+  const EXAMPLES = [
+    {url: 'examples/scene_00000.png', label: 'synthetic scene 1'},
+    {url: 'examples/scene_00001.png', label: 'synthetic scene 2'},
+    {url: 'examples/scene_00002.png', label: 'synthetic scene 3'},
+    {url: 'examples/blox.jpg', label: 'blox.jpg (OpenCV’s sample)'},
+  ];
+  // Larger pictures are scaled down first: detection time grows with the pixels.
+  const MAX_SIDE = 960;
+  const WEBCAM_WIDTH = 320;
+  // The wireframe: the outline 1..6 and the front vertex 0 joined to 1, 3 and 5.
+  const CUBE_EDGES = [[1, 2], [2, 3], [3, 4], [4, 5], [5, 6], [6, 1], [0, 1], [0, 3], [0, 5]];
+  const COLOURS = {best: '#4fd18b', other: '#ffc83d', observed: '#ff5a4e', ring: '#54d6ff', truth: '#ffffff'};
+
+  const $ = (id) => document.getElementById(id);
+  const canvas = $('view');
+  const ctx = canvas.getContext('2d');
+  const controls = {
+    threshold: $('threshold'), k: $('k'), missing: $('missing'),
+    showHeat: $('show-heat'), opacity: $('opacity'), showCand: $('show-cand'), showTruth: $('show-truth'),
+  };
+
+  const state = {
+    info: null,          // the detector's description from the worker
+    source: null,        // {image: ImageData, label, truth}
+    result: null,        // the last detection of source
+    heat: null,          // the result's heatmap as a canvas
+    webcam: null,        // {stream, fps} while the webcam runs
+    detections: 0,
+  };
+
+  // ---- the worker ---------------------------------------------------------------------------
+
+  const worker = new Worker('worker.js');
+  const pending = new Map();
+  let nextId = 1;
+  let resolveReady, rejectReady;
+  const ready = new Promise((res, rej) => { resolveReady = res; rejectReady = rej; });
+
+  worker.onmessage = (ev) => {
+    const msg = ev.data;
+    if (msg.type === 'ready') {
+      onReady(msg);
+      return;
+    }
+    const p = pending.get(msg.id);
+    if (!p) return;
+    pending.delete(msg.id);
+    if (msg.error) p.reject(new Error(msg.error));
+    else p.resolve(msg);
+  };
+  worker.onerror = (ev) => {
+    setStatus(`The worker failed: ${ev.message}`, 'error');
+    rejectReady(new Error(ev.message));
+  };
+
+  function request(msg, transfer = []) {
+    return new Promise((resolve, reject) => {
+      const id = nextId++;
+      pending.set(id, {resolve, reject});
+      worker.postMessage({...msg, id}, transfer);
+    });
+  }
+
+  function onReady(msg) {
+    if (msg.fatal) {
+      setStatus(`WebAssembly failed to load: ${msg.fatal}`, 'error');
+      rejectReady(new Error(msg.fatal));
+      return;
+    }
+    $('version').textContent = msg.version;
+    state.info = msg.detector;
+    if (msg.detector) {
+      const m = msg.detector.models[0];
+      setStatus(`Ready · WebAssembly · detector “${m.name}” (${m.points} corners, ${m.dim}D model)`, 'ok');
+      controls.missing.max = String(Math.max(0, m.points - m.dim - 1));
+      resetControls();
+    } else {
+      setStatus(`No detector: ${msg.detectorError}. Random scenes still work.`, 'warn');
+    }
+    document.body.dataset.state = 'ready';
+    resolveReady(msg);
+  }
+
+  function setStatus(text, kind) {
+    const el = $('status');
+    el.textContent = text;
+    el.className = `status ${kind || ''}`;
+  }
+
+  // ---- controls -----------------------------------------------------------------------------
+
+  function resetControls() {
+    controls.threshold.value = state.info ? String(state.info.threshold) : '0';
+    controls.k.value = '30';
+    controls.missing.value = controls.missing.max;
+    showValues();
+  }
+
+  function showValues() {
+    $('threshold-out').textContent = Number(controls.threshold.value).toFixed(1);
+    $('k-out').textContent = controls.k.value;
+    $('missing-out').textContent = controls.missing.value;
+    $('opacity-out').textContent = `${Math.round(controls.opacity.value * 100)}%`;
+  }
+
+  function detectOptions() {
+    return {
+      threshold: Number(controls.threshold.value),
+      maxCandidates: Number(controls.k.value),
+      maxMissing: Number(controls.missing.value),
+      heatmap: true,
+    };
+  }
+
+  for (const el of [controls.threshold, controls.k, controls.missing]) {
+    el.addEventListener('input', showValues);
+    el.addEventListener('change', () => { if (!state.webcam) detectSource(); });
+  }
+  for (const el of [controls.opacity, controls.showHeat, controls.showCand, controls.showTruth]) {
+    el.addEventListener('input', () => { showValues(); draw(); });
+  }
+  $('reset').addEventListener('click', () => { resetControls(); if (!state.webcam) detectSource(); });
+
+  // ---- pictures in --------------------------------------------------------------------------
+
+  // ImageData of a drawable (image, bitmap, video frame), scaled so its longer side <= maxSide.
+  function pixelsOf(drawable, width, height, maxSide = MAX_SIDE) {
+    const s = Math.min(1, maxSide / Math.max(width, height));
+    const w = Math.max(1, Math.round(width * s)), h = Math.max(1, Math.round(height * s));
+    const c = new OffscreenCanvas(w, h);
+    const g = c.getContext('2d', {willReadFrequently: true});
+    g.drawImage(drawable, 0, 0, w, h);
+    return {image: g.getImageData(0, 0, w, h), scaled: s < 1};
+  }
+
+  async function loadUrl(url, label) {
+    const res = await fetch(url);
+    if (!res.ok) throw new Error(`${url}: HTTP ${res.status}`);
+    return loadBlob(await res.blob(), label);
+  }
+
+  async function loadBlob(blob, label) {
+    stopWebcam();
+    let bitmap;
+    try {
+      bitmap = await createImageBitmap(blob);
+    } catch {
+      throw new Error(`${label}: not an image this browser can read`);
+    }
+    const {image, scaled} = pixelsOf(bitmap, bitmap.width, bitmap.height);
+    const note = scaled ? ` (scaled from ${bitmap.width}×${bitmap.height})` : '';
+    bitmap.close();
+    setSource({image, label: label + note, truth: null});
+    return detectSource();
+  }
+
+  function setSource(source) {
+    state.source = source;
+    state.result = null;
+    state.heat = null;
+    for (const b of document.querySelectorAll('.examples button')) b.classList.remove('active');
+    draw();
+  }
+
+  function reportError(err) {
+    $('caption').textContent = `Error: ${err.message}`;
+    $('busy').hidden = true;
+  }
+
+  function buildExamples() {
+    const box = $('examples');
+    for (const ex of EXAMPLES) {
+      const b = document.createElement('button');
+      b.type = 'button';
+      b.title = ex.label;
+      b.setAttribute('aria-label', `example: ${ex.label}`);
+      const img = document.createElement('img');
+      img.src = ex.url;
+      img.alt = '';
+      img.onerror = () => b.remove(); // e.g. blox.jpg when OpenCV's samples were not installed
+      b.append(img);
+      b.addEventListener('click', () => {
+        loadUrl(ex.url, ex.label).catch(reportError);
+        b.classList.add('active');
+      });
+      box.append(b);
+    }
+  }
+
+  $('file').addEventListener('change', (ev) => {
+    const f = ev.target.files[0];
+    if (f) loadBlob(f, f.name).catch(reportError);
+    ev.target.value = '';
+  });
+
+  const drop = $('drop');
+  document.addEventListener('dragover', (ev) => { ev.preventDefault(); drop.classList.add('dragging'); });
+  document.addEventListener('dragleave', (ev) => { if (!ev.relatedTarget) drop.classList.remove('dragging'); });
+  document.addEventListener('drop', (ev) => {
+    ev.preventDefault();
+    drop.classList.remove('dragging');
+    const f = [...ev.dataTransfer.files].find((file) => file.type.startsWith('image/')) || ev.dataTransfer.files[0];
+    if (f) loadBlob(f, f.name).catch(reportError);
+  });
+
+  async function randomScene(seed = Math.floor(Math.random() * 2 ** 32)) {
+    stopWebcam();
+    $('busy').hidden = false;
+    const {scene} = await request({type: 'synth', seed, width: 640, height: 480});
+    const image = new ImageData(scene.data, scene.width, scene.height);
+    const cubes = scene.objects.filter((o) => o.isCube).length;
+    const what = scene.kind === 'cube' ? `${cubes} box${cubes === 1 ? '' : 'es'}` : scene.kind;
+    setSource({image, label: `random scene, seed ${seed} (${what}; rendered by pf_synth in ${scene.ms.toFixed(0)} ms)`,
+      truth: scene.objects});
+    return detectSource();
+  }
+  $('random').addEventListener('click', () => randomScene().catch(reportError));
+
+  // ---- detection ----------------------------------------------------------------------------
+
+  // One detection at a time; a request made meanwhile replaces any waiting one.
+  let running = null, again = false;
+
+  async function detectSource() {
+    if (!state.source || !state.info) {
+      $('busy').hidden = true;
+      return null;
+    }
+    if (running) {
+      again = true;
+      return running;
+    }
+    $('busy').hidden = false;
+    document.body.dataset.state = 'busy';
+    running = (async () => {
+      try {
+        do {
+          again = false;
+          const src = state.source;
+          const copy = new Uint8ClampedArray(src.image.data);
+          const t0 = performance.now();
+          const {result} = await request({type: 'detect', image: {data: copy, width: src.image.width,
+            height: src.image.height}, opts: detectOptions()}, [copy.buffer]);
+          result.timings.roundTrip = performance.now() - t0;
+          if (src === state.source) showResult(result);
+        } while (again);
+      } finally {
+        running = null;
+        $('busy').hidden = true;
+        document.body.dataset.state = 'done';
+      }
+      return state.result;
+    })();
+    return running;
+  }
+
+  function showResult(result) {
+    state.result = result;
+    state.detections++;
+    state.heat = null;
+    if (result.heatmap) {
+      const h = result.heatmap;
+      const c = new OffscreenCanvas(h.width, h.height);
+      c.getContext('2d').putImageData(new ImageData(h.rgba, h.width, h.height), 0, 0);
+      state.heat = c;
+    }
+    draw();
+    listObjects(result);
+    showTimings(result.timings);
+    const n = result.objects.length;
+    $('caption').innerHTML = '';
+    const strong = document.createElement('strong');
+    strong.textContent = n === 0 ? 'No cube' : `${n} cube${n === 1 ? '' : 's'}`;
+    $('caption').append(strong, ` in ${state.source.label}: ${result.width}×${result.height}, ` +
+      `${result.candidates.length} candidate corners on ${result.levels} pyramid levels.`);
+  }
+
+  // ---- drawing ------------------------------------------------------------------------------
+
+  function draw() {
+    const src = state.source;
+    if (!src) return;
+    const {width, height} = src.image;
+    if (canvas.width !== width || canvas.height !== height) {
+      canvas.width = width;
+      canvas.height = height;
+    }
+    ctx.putImageData(src.image, 0, 0);
+    const unit = Math.max(1, Math.min(width, height) / 300); // line widths follow the picture
+    const r = state.result;
+    let cubes = 0;
+    if (r && state.heat && controls.showHeat.checked) {
+      ctx.save();
+      ctx.globalAlpha = Number(controls.opacity.value);
+      ctx.imageSmoothingEnabled = true;
+      // Heatmap pixel i is centred on image pixel (i + 0.5) / s - 0.5: its edges fall at i / s.
+      const s = r.heatmap.scale;
+      ctx.drawImage(state.heat, 0, 0, r.heatmap.width / s, r.heatmap.height / s);
+      ctx.restore();
+    }
+    if (src.truth && controls.showTruth.checked) {
+      for (const o of src.truth) drawWireframe(o.corners, COLOURS.truth, 1.2 * unit, [5 * unit, 4 * unit]);
+    }
+    if (r && controls.showCand.checked) {
+      ctx.lineWidth = unit;
+      ctx.strokeStyle = COLOURS.ring;
+      for (const c of r.candidates) {
+        ctx.beginPath();
+        ctx.arc(c.x + 0.5, c.y + 0.5, 3.5 * unit, 0, 2 * Math.PI);
+        ctx.stroke();
+      }
+    }
+    if (r) {
+      r.objects.forEach((o, i) => {
+        const colour = i === 0 ? COLOURS.best : COLOURS.other;
+        if (o.points.length === 7) {
+          drawWireframe(o.points, colour, 2 * unit);
+          cubes++;
+        }
+        for (let j = 0; j < o.points.length; j++) {
+          const [x, y] = o.points[j];
+          ctx.beginPath();
+          ctx.arc(x + 0.5, y + 0.5, 3 * unit, 0, 2 * Math.PI);
+          if (o.observed[j]) {
+            ctx.fillStyle = COLOURS.observed;
+            ctx.fill();
+          } else {
+            ctx.lineWidth = 1.5 * unit;
+            ctx.strokeStyle = '#ffffff';
+            ctx.stroke();
+          }
+        }
+        label(o, i, colour, unit);
+      });
+    }
+    canvas.dataset.cubes = String(cubes);
+  }
+
+  function drawWireframe(points, colour, width, dash = []) {
+    ctx.save();
+    ctx.lineWidth = width;
+    ctx.strokeStyle = colour;
+    ctx.lineJoin = 'round';
+    ctx.setLineDash(dash);
+    ctx.shadowColor = 'rgba(0, 0, 0, 0.6)';
+    ctx.shadowBlur = dash.length ? 0 : 3;
+    ctx.beginPath();
+    for (const [a, b] of CUBE_EDGES) {
+      ctx.moveTo(points[a][0] + 0.5, points[a][1] + 0.5);
+      ctx.lineTo(points[b][0] + 0.5, points[b][1] + 0.5);
+    }
+    ctx.stroke();
+    ctx.restore();
+  }
+
+  function label(o, i, colour, unit) {
+    const xs = o.points.map((p) => p[0]), ys = o.points.map((p) => p[1]);
+    const text = `#${i + 1} ${o.model} ${o.score.toFixed(1)}`;
+    ctx.save();
+    ctx.font = `600 ${Math.round(11 * unit)}px system-ui, sans-serif`;
+    const w = ctx.measureText(text).width + 8 * unit, h = 16 * unit;
+    const x = Math.min(Math.max(0, Math.min(...xs)), canvas.width - w);
+    const y = Math.min(Math.max(0, Math.min(...ys) - h - 4 * unit), canvas.height - h);
+    ctx.fillStyle = 'rgba(18, 21, 27, 0.8)';
+    ctx.fillRect(x, y, w, h);
+    ctx.fillStyle = colour;
+    ctx.textBaseline = 'middle';
+    ctx.fillText(text, x + 4 * unit, y + h / 2);
+    ctx.restore();
+  }
+
+  function listObjects(r) {
+    const list = $('objects');
+    list.innerHTML = '';
+    if (r.objects.length === 0) {
+      const li = document.createElement('li');
+      li.className = 'muted';
+      li.textContent = 'No cube above the threshold. Try a lower one, or more candidates.';
+      list.append(li);
+      return;
+    }
+    for (const o of r.objects) {
+      const li = document.createElement('li');
+      const seen = o.observed.filter(Boolean).length;
+      li.innerHTML = `<span class="score"></span> <span class="name"></span><div class="detail"></div>`;
+      li.querySelector('.score').textContent = o.score.toFixed(2);
+      li.querySelector('.name').textContent = o.model;
+      li.querySelector('.detail').textContent = `corners ${o.confidence.toFixed(2)} + shape ${o.shapeScore.toFixed(2)} · ` +
+        `${seen} of ${o.points.length} corners found · level ×${o.levelScale.toFixed(2)}`;
+      list.append(li);
+    }
+  }
+
+  function showTimings(t) {
+    const stages = [['intensity', 'intensity'], ['features', 'features'], ['SVM', 'svm'],
+      ['candidates', 'candidates'], ['search', 'search']];
+    const box = $('timings');
+    box.innerHTML = '';
+    const longest = Math.max(...stages.map(([, k]) => t[k]), 1e-9);
+    const row = (name, ms, frac, cls = '') => {
+      const n = document.createElement('div');
+      n.textContent = name;
+      n.className = cls;
+      const bar = document.createElement('div');
+      bar.className = 'bar';
+      const fill = document.createElement('span');
+      fill.style.width = `${Math.max(0, Math.min(1, frac)) * 100}%`;
+      bar.append(fill);
+      const v = document.createElement('div');
+      v.className = `ms ${cls}`;
+      v.textContent = `${ms.toFixed(ms < 10 ? 1 : 0)} ms`;
+      box.append(n, bar, v);
+    };
+    for (const [name, k] of stages) row(name, t[k], t[k] / longest);
+    row('total', t.total, 1, 'total');
+    const note = document.createElement('p');
+    note.className = 'note';
+    note.textContent = `In the worker: ${t.worker.toFixed(0)} ms; round trip from the page ` +
+      `${(t.roundTrip || t.worker).toFixed(0)} ms${state.webcam && state.webcam.fps ? ` · webcam ${state.webcam.fps.toFixed(1)} frames/s` : ''}.`;
+    box.append(note);
+  }
+
+  // ---- webcam -------------------------------------------------------------------------------
+
+  const video = $('video');
+
+  async function startWebcam() {
+    if (!navigator.mediaDevices || !navigator.mediaDevices.getUserMedia) {
+      throw new Error('this browser offers no camera here (it needs https or localhost)');
+    }
+    const stream = await navigator.mediaDevices.getUserMedia({video: {width: 640, height: 480}, audio: false});
+    video.srcObject = stream;
+    await video.play();
+    state.webcam = {stream, fps: 0};
+    $('webcam').classList.add('on');
+    $('webcam').textContent = 'Stop webcam';
+    webcamLoop(state.webcam);
+  }
+
+  function stopWebcam() {
+    if (!state.webcam) return;
+    for (const t of state.webcam.stream.getTracks()) t.stop();
+    state.webcam = null;
+    video.srcObject = null;
+    $('webcam').classList.remove('on');
+    $('webcam').textContent = 'Webcam';
+  }
+
+  // One frame through the worker and onto the page, as the webcam's loop and the benchmark do.
+  async function detectFrame(image, label) {
+    const copy = new Uint8ClampedArray(image.data);
+    const {result} = await request({type: 'detect', image: {data: copy, width: image.width,
+      height: image.height}, opts: detectOptions()}, [copy.buffer]);
+    state.source = {image, label, truth: null};
+    showResult(result);
+    return result;
+  }
+
+  // A frame at a time at 320 pixels wide: grab, detect, draw, then the next one.
+  async function webcamLoop(cam) {
+    let last = performance.now();
+    while (state.webcam === cam) {
+      const {image} = pixelsOf(video, video.videoWidth, video.videoHeight, WEBCAM_WIDTH);
+      try {
+        await detectFrame(image, 'the webcam');
+      } catch (err) {
+        reportError(err);
+        stopWebcam();
+      }
+      const now = performance.now();
+      cam.fps = cam.fps ? 0.8 * cam.fps + 0.2 * (1000 / (now - last)) : 1000 / (now - last);
+      last = now;
+    }
+  }
+
+  $('webcam').addEventListener('click', () => {
+    if (state.webcam) stopWebcam();
+    else startWebcam().catch((err) => { stopWebcam(); reportError(new Error(`webcam: ${err.message}`)); });
+  });
+
+  // ---- for tests and benchmarks -------------------------------------------------------------
+
+  /* Frames per second of the webcam's path on the current picture scaled to width x height:
+   * a frame's pixels taken from a canvas, detected in the worker, the result drawn. */
+  async function benchmark(frames = 20, width = 320, height = 240) {
+    await ready;
+    if (!state.source) throw new Error('no picture');
+    const base = state.source;
+    const bitmap = await createImageBitmap(base.image);
+    const g = new OffscreenCanvas(width, height).getContext('2d', {willReadFrequently: true});
+    const t0 = performance.now();
+    let result = null;
+    for (let i = 0; i < frames; i++) {
+      g.drawImage(bitmap, 0, 0, width, height);
+      result = await detectFrame(g.getImageData(0, 0, width, height), `benchmark frame ${i + 1}`);
+    }
+    const ms = performance.now() - t0;
+    bitmap.close();
+    return {fps: (1000 * frames) / ms, frames, meanMs: ms / frames, objects: result.objects.length};
+  }
+
+  window.partfitDemo = {ready, state, benchmark, randomScene, loadUrl, detectSource};
+
+  buildExamples();
+  showValues();
+})();
