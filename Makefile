@@ -1,12 +1,13 @@
 # partfit - a plain Makefile (GNU make).
 #
 #   make            build/libpartfit.a, build/libpartfit.so, build/partfit
-#   make test       every unit test, plus the core compiled with emcc -Werror
+#   make test       every unit test, the core compiled with emcc -Werror, the wasm and page tests
 #   make asan       the tests under AddressSanitizer (+LeakSanitizer), in build/asan/
 #   make ubsan      the tests under UndefinedBehaviorSanitizer, in build/ubsan/
 #   make bench      benchmark figures, one "name value" a line, also in build/bench.txt
 #   make fuzz       libFuzzer harnesses (clang-14), FUZZ_SECONDS each
-#   make wasm       the core as WebAssembly into build/wasm/
+#   make wasm       the core as WebAssembly into build/wasm/ (make web: the demo page in build/web/)
+#   make serve      the demo page on http://127.0.0.1:$(PORT)/ (PORT=8080)
 #   make install    PREFIX=/usr/local DESTDIR=  (header, both libraries, partfit.pc, the tool)
 #   make deps       installs the Debian packages the build and tests need, if missing
 #   make clean
@@ -72,7 +73,7 @@ CLILIB := $(BUILD)/libpartfit_cli.a
 TOOL   := $(BUILD)/partfit
 PCFILE := $(BUILD)/partfit.pc
 
-.PHONY: all lib test check-tests wasm-check asan ubsan bench fuzz wasm web install uninstall deps clean demo eval serve
+.PHONY: all lib test check-tests wasm-check web-test asan ubsan bench fuzz wasm web install uninstall deps clean demo eval serve
 .DEFAULT_GOAL := all
 
 all: $(STATIC) $(BUILD)/libpartfit.so $(TOOL) $(PCFILE)
@@ -181,13 +182,18 @@ $(WEB_DIR)/index.html: $(wildcard web/*) $(WASM_OUT) $(TOOL) $(wildcard $(WEB_MO
 	cp web/style.css web/app.js web/worker.js $(WASM_OUT) $(BUILD)/wasm/partfit.wasm $(WEB_DIR)/
 	$(TOOL) synth --n 3 --seed 8 --width 480 --height 360 --out $(WEB_DIR)/examples > /dev/null
 	if [ -f $(WEB_MODEL) ]; then cp $(WEB_MODEL) $(WEB_DIR)/cube.pfd; fi
-	if [ -f $(BLOX_JPG) ]; then cp $(BLOX_JPG) $(WEB_DIR)/examples/; fi
+	if [ -f $(BLOX_JPG) ]; then cp $(BLOX_JPG) $(WEB_DIR)/examples/; \
+	elif [ -f $(BLOX_JPG).gz ]; then zcat $(BLOX_JPG).gz > $(WEB_DIR)/examples/blox.jpg; fi
 	cp web/index.html $@
 
 serve: $(WEB_DIR)/index.html
 	node web/serve.js $(WEB_DIR) $(PORT)
 
-test: check-tests wasm-check
+# The module under Node (same detections as natively, flat memory) and the page in Chromium.
+web-test: $(WEB_DIR)/index.html $(TOOL)
+	sh tests/web/run.sh $(BUILD)
+
+test: check-tests wasm-check web-test
 
 asan:
 	$(MAKE) BUILD=build/asan OPT="-O1 -g -fno-omit-frame-pointer" \
@@ -204,9 +210,10 @@ $(BUILD)/bench/%: tests/bench/%.c tests/bench/bench.h $(BENCH_CXX_OBJ) $(TRAINLI
 	$(CXX) -x c -std=c11 $(APP_CFLAGS) -Wno-missing-prototypes -c $< -o $@.o
 	$(CXX) $(SANITIZE) -o $@ $@.o $(BENCH_CXX_OBJ) $(TRAINLIB) $(STATIC) $(OPENCV_LIBS) $(SVM_LIBS) -lm -lpthread
 
-bench: $(BENCHES) $(TOOL)
+bench: $(BENCHES) $(TOOL) $(WEB_DIR)/index.html
 	@rm -f $(BUILD)/bench.txt
 	@for b in $(BENCHES); do $$b | tee -a $(BUILD)/bench.txt || exit 1; done
+	@sh tests/web/run.sh $(BUILD) bench | tee -a $(BUILD)/bench.txt
 	@echo "(written to $(BUILD)/bench.txt)"
 
 # ---- evaluation (a benchmark, not a test) --------------------------------------------------

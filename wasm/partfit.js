@@ -191,8 +191,8 @@
           }
         }
         if (!Number.isInteger(width) || !Number.isInteger(height) || width <= 0 || height <= 0 ||
-            width > 4096 || height > 4096) {
-          throw new PartfitError(3, 'synth: width and height must be 16..4096');
+            width * height > 2 ** 26) {
+          throw new PartfitError(3, 'synth: width and height must be whole numbers, at most 4096');
         }
         return withScratch((alloc) => {
           const pixels = alloc(width * height * 4);

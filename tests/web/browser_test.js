@@ -1,0 +1,100 @@
+/*
+ * The demo page in headless Chromium (Debian's, through playwright-core): it loads, runs an
+ * example in its worker while the page stays responsive, draws a cube and the timings, reads a
+ * picture through the file input, renders a random scene, and saves a screenshot in the build
+ * directory. Run by tests/web/run.sh (make test).
+ */
+'use strict';
+const assert = require('node:assert/strict');
+const fs = require('node:fs');
+const path = require('node:path');
+const test = require('node:test');
+const {openDemo} = require('./browser.js');
+
+const ROOT = path.resolve(__dirname, '../..');
+const BUILD = path.resolve(ROOT, process.env.PARTFIT_BUILD || 'build');
+const WEB = path.join(BUILD, 'web');
+const HAS_MODEL = fs.existsSync(path.join(WEB, 'cube.pfd'));
+
+// Waits for the detection that starts with action() and returns what the page then shows.
+async function detectionAfter(page, action) {
+  const before = await page.evaluate(() => window.partfitDemo.state.detections);
+  await action();
+  await page.waitForFunction((n) => window.partfitDemo.state.detections > n &&
+    document.body.dataset.state === 'done', before);
+  return page.evaluate(() => {
+    const {state} = window.partfitDemo;
+    return {
+      caption: document.getElementById('caption').textContent,
+      cubes: Number(document.getElementById('view').dataset.cubes),
+      objects: state.result.objects,
+      timings: document.getElementById('timings').textContent,
+      width: state.result.width,
+    };
+  });
+}
+
+// The colour under the midpoints of the best object's wireframe edges, on the page's canvas.
+function wireColours(page, points) {
+  return page.evaluate((pts) => {
+    const g = document.getElementById('view').getContext('2d');
+    const edges = [[1, 2], [2, 3], [3, 4], [4, 5], [5, 6], [6, 1], [0, 1], [0, 3], [0, 5]];
+    return edges.map(([a, b]) => {
+      const x = Math.round((pts[a][0] + pts[b][0]) / 2 + 0.5), y = Math.round((pts[a][1] + pts[b][1]) / 2 + 0.5);
+      return [...g.getImageData(Math.max(0, x - 1), Math.max(0, y - 1), 1, 1).data];
+    });
+  }, points);
+}
+
+test('the demo page detects, draws and reads files', {skip: !HAS_MODEL && `no detector in ${WEB}`}, async () => {
+  assert.ok(fs.existsSync(path.join(WEB, 'index.html')), `${WEB} not built (make web)`);
+  const demo = await openDemo(WEB);
+  const {page, errors} = demo;
+  try {
+    assert.match(await page.textContent('#status'), /Ready/);
+
+    // An example, while a timer on the page keeps ticking: the detection runs in the worker.
+    await page.evaluate(() => {
+      window.maxGap = 0;
+      let last = performance.now();
+      window.ticker = setInterval(() => {
+        const now = performance.now();
+        window.maxGap = Math.max(window.maxGap, now - last);
+        last = now;
+      }, 10);
+    });
+    const first = await detectionAfter(page, () => page.click('.examples button:first-child'));
+    const maxGap = await page.evaluate(() => { clearInterval(window.ticker); return window.maxGap; });
+    assert.ok(first.objects.length >= 1 && first.cubes >= 1, `no cube drawn: ${first.caption}`);
+    assert.match(first.caption, /cube/);
+    const ms = first.timings.match(/total([\d.]+) ms/);
+    assert.ok(ms && Number(ms[1]) > 0, `no total time shown: ${first.timings}`);
+    for (const stage of ['features', 'SVM', 'search']) assert.ok(first.timings.includes(stage), stage);
+    assert.ok(maxGap < 250, `the page stalled for ${maxGap.toFixed(0)} ms during a detection`);
+
+    // The wireframe is on the canvas: the best cube's colour under its edges' midpoints.
+    const colours = await wireColours(page, first.objects[0].points);
+    const green = colours.filter(([r, g, b]) => Math.abs(r - 0x4f) + Math.abs(g - 0xd1) + Math.abs(b - 0x8b) < 60);
+    assert.ok(green.length >= 5, `wireframe colour at only ${green.length} of 9 edges: ${JSON.stringify(colours)}`);
+
+    // A picture through the file input.
+    const file = path.join(WEB, 'examples', 'scene_00001.png');
+    const opened = await detectionAfter(page, () => page.setInputFiles('#file', file));
+    assert.match(opened.caption, /scene_00001\.png/);
+    assert.equal(opened.width, 480);
+
+    // A random scene rendered by pf_synth in the worker, with its ground truth drawn.
+    const scene = await detectionAfter(page, () => page.evaluate(() => window.partfitDemo.randomScene(12345)));
+    assert.match(scene.caption, /random scene, seed 12345/);
+    assert.equal(scene.width, 640);
+
+    // Back to the first example for the screenshot, the heatmap at its default opacity.
+    await detectionAfter(page, () => page.click('.examples button:first-child'));
+    await page.screenshot({path: path.join(BUILD, 'web-test.png')});
+    assert.deepEqual(errors, [], 'errors on the page');
+    console.log(`${first.objects.length} cubes in the first example; the page's timer never waited ` +
+      `more than ${maxGap.toFixed(0)} ms; screenshot ${path.relative(ROOT, path.join(BUILD, 'web-test.png'))}`);
+  } finally {
+    await demo.close();
+  }
+});
