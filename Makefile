@@ -216,6 +216,28 @@ bench: $(BENCHES) $(TOOL) $(WEB_DIR)/index.html
 	@sh tests/web/run.sh $(BUILD) bench | tee -a $(BUILD)/bench.txt
 	@echo "(written to $(BUILD)/bench.txt)"
 
+# ---- the demo ------------------------------------------------------------------------------
+
+DEMO := $(BUILD)/demo
+DEMO_SEED ?= 7
+BLOX := /usr/share/doc/opencv-doc/examples/data/blox.jpg
+
+# Renders an example scene and detects cubes in it, then in OpenCV's blox.jpg (a real photo of
+# wooden blocks from Debian's opencv-doc, extracted here, not committed).
+demo:
+	$(MAKE) deps
+	$(MAKE) all
+	@mkdir -p $(DEMO)
+	$(TOOL) synth --n 1 --seed $(DEMO_SEED) --out $(DEMO) >/dev/null
+	$(TOOL) detect --json --overlay $(DEMO)/scene_overlay.png --heatmap $(DEMO)/scene_heatmap.png \
+	  $(DEMO)/scene_00000.png | tee $(DEMO)/scene.json
+	@if [ -f $(BLOX) ]; then cp $(BLOX) $(DEMO)/blox.jpg; \
+	 elif [ -f $(BLOX).gz ]; then zcat $(BLOX).gz > $(DEMO)/blox.jpg; \
+	 else echo "demo: $(BLOX) not found (Debian's opencv-doc)"; exit 1; fi
+	$(TOOL) detect --json --min-size 0.1 --overlay $(DEMO)/blox_overlay.png \
+	  --heatmap $(DEMO)/blox_heatmap.png $(DEMO)/blox.jpg | tee $(DEMO)/blox.json
+	@echo "demo: overlays, heatmaps and JSON in $(DEMO)/"
+
 # ---- evaluation (a benchmark, not a test) --------------------------------------------------
 
 # The real photos live beside the repository in the development setup; eval skips them if absent.
@@ -229,6 +251,7 @@ $(BUILD)/eval/%: tests/eval/%.cpp $(CLILIB) $(TRAINLIB) $(STATIC) $(HEADERS)
 eval: $(EVALS)
 	@rm -f $(BUILD)/eval.txt
 	$(BUILD)/eval/eval_corners $(EVAL_REAL) | tee -a $(BUILD)/eval.txt
+	$(BUILD)/eval/eval_detect $(EVAL_REAL) | tee -a $(BUILD)/eval.txt
 	@echo "(written to $(BUILD)/eval.txt)"
 
 # ---- fuzzing ------------------------------------------------------------------------------

@@ -21,7 +21,7 @@ double cli_object_size(const double (*parts)[2], const unsigned char *visible, s
 }
 
 static int add_image(cli_dataset *d, pf_image *intensity, const double *corners, size_t n_corners,
-                     const double *avoid, size_t n_avoid)
+                     const double *avoid, size_t n_avoid, double cube_size)
 {
     if (d->n == d->cap) {
         size_t cap = d->cap ? 2 * d->cap : 64;
@@ -41,6 +41,7 @@ static int add_image(cli_dataset *d, pf_image *intensity, const double *corners,
     memcpy(it->points + 2 * n_corners, avoid, 2 * n_avoid * sizeof(double));
     it->n_corners = n_corners;
     it->n_avoid = n_avoid;
+    it->cube_size = cube_size;
     d->n++;
     return 0;
 }
@@ -48,7 +49,7 @@ static int add_image(cli_dataset *d, pf_image *intensity, const double *corners,
 /* Resizes by about `scale` and adds, the points mapped with the pixels (pixel centres to pixel
  * centres, by each axis' exact ratio). */
 static int add_scaled(cli_dataset *d, pf_image *full, double scale, double *corners, size_t nc,
-                      double *avoid, size_t na)
+                      double *avoid, size_t na, double cube_size)
 {
     size_t w = (size_t)lround((double)full->width * scale), h = (size_t)lround((double)full->height * scale);
     w = w ? w : 1;
@@ -71,7 +72,19 @@ static int add_scaled(cli_dataset *d, pf_image *full, double scale, double *corn
         avoid[2 * i] = (avoid[2 * i] + 0.5) * rx - 0.5;
         avoid[2 * i + 1] = (avoid[2 * i + 1] + 0.5) * ry - 0.5;
     }
-    return add_image(d, small, corners, nc, avoid, na);
+    return add_image(d, small, corners, nc, avoid, na, cube_size * rx);
+}
+
+/* The median of n values (sorted in place); 0 for none. */
+static double median_of(double *v, size_t n)
+{
+    for (size_t a = 1; a < n; a++)
+        for (size_t b = a; b > 0 && v[b - 1] > v[b]; b--) {
+            double t = v[b];
+            v[b] = v[b - 1];
+            v[b - 1] = t;
+        }
+    return n ? v[n / 2] : 0;
 }
 
 /* "PATH" or "PATH:FIRST-LAST" (1-based, inclusive). */
@@ -159,18 +172,10 @@ int cli_dataset_add_file(cli_dataset *d, const char *spec, double target_size)
             if (is_cube && size > 0 && n_sizes < 64)
                 sizes[n_sizes++] = size;
         }
-        double scale = 1;
-        if (target_size > 0 && n_sizes > 0) {
-            /* The median cube size becomes the target size. */
-            for (size_t a = 1; a < n_sizes; a++)
-                for (size_t b = a; b > 0 && sizes[b - 1] > sizes[b]; b--) {
-                    double tmp = sizes[b];
-                    sizes[b] = sizes[b - 1];
-                    sizes[b - 1] = tmp;
-                }
-            scale = target_size / sizes[n_sizes / 2];
-        }
-        rc = add_scaled(d, intensity, scale, corners, nc, avoid, na);
+        double scale = 1, median = median_of(sizes, n_sizes);
+        if (target_size > 0 && median > 0)
+            scale = target_size / median; /* the median cube size becomes the target size */
+        rc = add_scaled(d, intensity, scale, corners, nc, avoid, na, median);
     }
     pf_annotations_free(ann);
     free(path);
@@ -205,15 +210,19 @@ int cli_dataset_add_synth(cli_dataset *d, size_t n, uint64_t seed, double target
             break;
         }
         double corners[2 * 7 * PF_SYNTH_MAX_OBJECTS], avoid[2 * 7 * PF_SYNTH_MAX_OBJECTS];
-        size_t nc = 0, na = 0;
-        for (size_t o = 0; o < truth.n_objects; o++)
+        double sizes[PF_SYNTH_MAX_OBJECTS];
+        size_t nc = 0, na = 0, n_sizes = 0;
+        for (size_t o = 0; o < truth.n_objects; o++) {
+            if (truth.objects[o].is_cube)
+                sizes[n_sizes++] = truth.objects[o].size;
             for (int k = 0; k < 7; k++) {
                 int positive = truth.objects[o].is_cube && truth.objects[o].visible[k];
                 double *dst = positive ? &corners[2 * nc++] : &avoid[2 * na++];
                 dst[0] = truth.objects[o].corners[k][0];
                 dst[1] = truth.objects[o].corners[k][1];
             }
-        rc = add_image(d, intensity, corners, nc, avoid, na);
+        }
+        rc = add_image(d, intensity, corners, nc, avoid, na, median_of(sizes, n_sizes));
     }
     free(pixels);
     return rc;

@@ -8,6 +8,7 @@ typedef struct cli_dataset_item {
     pf_image *intensity;
     double *points; /* corners, then points to avoid */
     size_t n_corners, n_avoid;
+    double cube_size; /* the median cube's size (longest corner distance), pixels; 0: none */
 } cli_dataset_item;
 
 typedef struct cli_dataset {

@@ -112,10 +112,11 @@ static std::vector<Point> opencv_corners(const Image &im, bool harris)
 
 static std::vector<Point> svm_corners(const Image &im, const pf_features *bank,
                                       const pf_svm_model *model, const pf_svm_model *pre,
-                                      double threshold)
+                                      double threshold, size_t step)
 {
     pf_heatmap_params hp;
     pf_heatmap_params_default(&hp);
+    hp.step = step;
     hp.prefilter = pre;
     hp.prefilter_threshold = threshold;
     pf_image *heat;
@@ -126,6 +127,8 @@ static std::vector<Point> svm_corners(const Image &im, const pf_features *bank,
     pf_candidate_params_default(&cp);
     cp.threshold = -1e30; // rank everything: K decides
     cp.max_candidates = 100;
+    cp.scale = (double)step;
+    cp.min_distance = 3.0 / (double)step;
     std::vector<pf_candidate> c(100);
     size_t n = 0;
     pf_heatmap_candidates(heat, &cp, c.data(), c.size(), &n);
@@ -139,17 +142,27 @@ int main(int argc, char **argv)
 {
     const char *model_path = "models/corner.model", *pre_path = "models/corner.model.prefilter";
     double threshold = -1e30, size = 80;
+    size_t step = 1;
     std::vector<std::string> real;
     size_t synth = 40;
     unsigned long long synth_seed = 900000;
+    pf_feature_params fp;
+    pf_feature_params_default(&fp);
     for (int i = 1; i + 1 < argc; i += 2) {
         std::string a = argv[i];
+        int bad = 0, j = i;
+        if (cli_feature_option(argc, argv, &j, &fp, &bad)) {
+            if (bad)
+                return 2;
+            continue;
+        }
         if (a == "--model") model_path = argv[i + 1];
         else if (a == "--prefilter") pre_path = argv[i + 1];
         else if (a == "--threshold") threshold = atof(argv[i + 1]);
         else if (a == "--real") real.push_back(argv[i + 1]);
         else if (a == "--synth") synth = strtoul(argv[i + 1], NULL, 10);
         else if (a == "--size") size = atof(argv[i + 1]);
+        else if (a == "--step") step = strtoul(argv[i + 1], NULL, 10);
         else { fprintf(stderr, "eval_corners: unknown option %s\n", argv[i]); return 2; }
     }
     pf_svm_model *model = NULL, *pre = NULL;
@@ -159,8 +172,6 @@ int main(int argc, char **argv)
     }
     if (threshold > -1e29 && pf_svm_load_file(pre_path, &pre) != PF_OK)
         pre = NULL;
-    pf_feature_params fp;
-    pf_feature_params_default(&fp);
     pf_features *bank;
     pf_features_new(&fp, &bank);
 
@@ -188,12 +199,9 @@ int main(int argc, char **argv)
             Image im;
             for (size_t c = 0; c < it.n_corners; c++)
                 im.truth.push_back({it.points[2 * c], it.points[2 * c + 1]});
-            if (im.truth.size() < 2)
+            if (im.truth.size() < 2 || it.cube_size <= 0)
                 continue; // an empty scene has no corners to find
-            double cs = 0;
-            for (auto &a : im.truth)
-                for (auto &b : im.truth)
-                    cs = std::max(cs, std::hypot(a.x - b.x, a.y - b.y));
+            double cs = it.cube_size;
             im.cube_size = cs;
             im.scale = size / cs;
             size_t w = (size_t)std::lround(it.intensity->width * im.scale);
@@ -202,7 +210,7 @@ int main(int argc, char **argv)
             if (pf_image_resize(it.intensity, w, h, &im.work) != PF_OK || w < 51 || h < 51)
                 continue;
             auto t0 = std::chrono::steady_clock::now();
-            score(svm_corners(im, bank, model, pre, threshold), im, ours);
+            score(svm_corners(im, bank, model, pre, threshold, step), im, ours);
             ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
             score(opencv_corners(im, true), im, harris);
             score(opencv_corners(im, false), im, shi);

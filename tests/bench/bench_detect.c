@@ -1,0 +1,131 @@
+/* Heatmap and detector benchmarks, with the shipped default model: the corner heatmap of a
+ * 640x480 scene in full and through the cascade (and how many of the full heatmap's top-K
+ * candidates the cascade keeps), and pf_detect() on 640x480 scenes; one thread. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "bench.h"
+#include "partfit.h"
+
+#define MODEL "models/cube.pfd"
+#define K 50
+
+static int compare_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+/* A 640x480 scene from pf_synth as RGB bytes. */
+static uint8_t *scene(uint64_t seed, pf_synth_truth *truth)
+{
+    pf_synth_params sp;
+    pf_synth_params_default(&sp);
+    uint8_t *px = malloc(640 * 480 * 3);
+    if (!px || pf_synth_render(&sp, seed, PF_RGB8, px, 640 * 3, truth) != PF_OK)
+        exit(1);
+    return px;
+}
+
+int main(void)
+{
+    pf_detector *det;
+    if (pf_detector_load_file(MODEL, &det) != PF_OK) {
+        fprintf(stderr, "bench_detect: cannot load %s\n", MODEL);
+        return 1;
+    }
+    pf_detector_desc desc;
+    pf_detector_describe(det, &desc);
+    pf_features *bank;
+    pf_features_new(&desc.features, &bank);
+    pf_svm_info info;
+    pf_svm_get_info(desc.corner_svm, &info);
+    bench_print("heatmap.model_svs", (double)info.n_sv);
+    if (desc.prefilter) {
+        pf_svm_get_info(desc.prefilter, &info);
+        bench_print("heatmap.prefilter_svs", (double)info.n_sv);
+    }
+
+    /* Heatmaps: full and cascade on the same scenes; the cascade's recall of the full top-K. */
+    const int n_heat = 3;
+    double full_ms = 0, short_ms = 0, recall = 0, passed = 0;
+    for (int s = 0; s < n_heat; s++) {
+        pf_synth_truth truth;
+        uint8_t *px = scene(500 + (uint64_t)s, &truth);
+        pf_image_view v = {px, 640, 480, 640 * 3, PF_RGB8};
+        pf_image *gray, *hf, *hc;
+        pf_intensity(&v, &gray);
+        pf_heatmap_params hp;
+        pf_heatmap_params_default(&hp);
+        double t0 = bench_now_ms();
+        pf_heatmap(bank, desc.corner_svm, gray, &hp, &hf, NULL);
+        double t1 = bench_now_ms();
+        hp.prefilter = desc.prefilter;
+        hp.prefilter_threshold = desc.prefilter_threshold;
+        pf_heatmap_stats st;
+        pf_heatmap(bank, desc.corner_svm, gray, &hp, &hc, &st);
+        double t2 = bench_now_ms();
+        full_ms += t1 - t0;
+        short_ms += t2 - t1;
+        passed += (double)st.full_evaluated / (double)st.pixels;
+        pf_candidate_params cp;
+        pf_candidate_params_default(&cp);
+        cp.threshold = -INFINITY;
+        cp.max_candidates = K;
+        cp.subpixel = 0;
+        pf_candidate cf[K], cc[K];
+        size_t nf, nc;
+        pf_heatmap_candidates(hf, &cp, cf, K, &nf);
+        pf_heatmap_candidates(hc, &cp, cc, K, &nc);
+        size_t kept = 0;
+        for (size_t i = 0; i < nf; i++)
+            for (size_t j = 0; j < nc; j++)
+                if (cf[i].x == cc[j].x && cf[i].y == cc[j].y) {
+                    kept++;
+                    break;
+                }
+        recall += nf ? (double)kept / (double)nf : 1;
+        pf_image_free(hf);
+        pf_image_free(hc);
+        pf_image_free(gray);
+        free(px);
+    }
+    bench_print("heatmap.full_vga_ms", full_ms / n_heat);
+    bench_print("heatmap.vga_ms", short_ms / n_heat);
+    bench_print("heatmap.shortcut_speedup", full_ms / short_ms);
+    bench_print("heatmap.shortcut_recall", recall / n_heat);
+    bench_print("heatmap.shortcut_pixels_scored", passed / n_heat);
+
+    /* The detector end to end on 640x480 scenes: median and worst over several. */
+    enum { N_DET = 9 };
+    double times[N_DET], stage[5] = {0};
+    for (int s = 0; s < N_DET; s++) {
+        pf_synth_truth truth;
+        uint8_t *px = scene(600 + (uint64_t)s, &truth);
+        pf_image_view v = {px, 640, 480, 640 * 3, PF_RGB8};
+        pf_detections *r;
+        double t0 = bench_now_ms();
+        if (pf_detect(det, &v, NULL, &r) != PF_OK)
+            return 1;
+        times[s] = bench_now_ms() - t0;
+        stage[0] += r->timing.features_ms;
+        stage[1] += r->timing.svm_ms;
+        stage[2] += r->timing.candidates_ms;
+        stage[3] += r->timing.search_ms;
+        stage[4] += r->n_levels;
+        pf_detections_free(r);
+        free(px);
+    }
+    qsort(times, N_DET, sizeof times[0], compare_double);
+    bench_print("detect.vga_ms", times[N_DET / 2]);
+    bench_print("detect.vga_worst_ms", times[N_DET - 1]);
+    bench_print("detect.vga_features_ms", stage[0] / N_DET);
+    bench_print("detect.vga_svm_ms", stage[1] / N_DET);
+    bench_print("detect.vga_candidates_ms", stage[2] / N_DET);
+    bench_print("detect.vga_search_ms", stage[3] / N_DET);
+    bench_print("detect.vga_levels", stage[4] / N_DET);
+    pf_features_free(bank);
+    pf_detector_free(det);
+    return 0;
+}

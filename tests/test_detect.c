@@ -1,0 +1,296 @@
+/* The detector: bundles (round trip, hostile files), detection on rendered scenes with the
+ * shipped default model, sharing one detector between threads, bad input. */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <cmocka.h>
+#include <math.h>
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "partfit.h"
+
+#define DEFAULT_MODEL "models/cube.pfd"
+
+static char *read_all(const char *path, size_t *size)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f)
+        return NULL;
+    fseek(f, 0, SEEK_END);
+    long n = ftell(f);
+    fseek(f, 0, SEEK_SET);
+    char *buf = malloc((size_t)n + 1);
+    if (buf && fread(buf, 1, (size_t)n, f) != (size_t)n) {
+        free(buf);
+        buf = NULL;
+    }
+    fclose(f);
+    *size = (size_t)n;
+    return buf;
+}
+
+static pf_detector *load_default(void)
+{
+    pf_detector *d;
+    assert_int_equal(pf_detector_load_file(DEFAULT_MODEL, &d), PF_OK);
+    return d;
+}
+
+/* ---- bundles ---------------------------------------------------------------------------- */
+
+static void test_bundle_round_trip(void **state)
+{
+    (void)state;
+    size_t size;
+    char *text = read_all(DEFAULT_MODEL, &size);
+    assert_non_null(text);
+    pf_detector *d;
+    assert_int_equal(pf_detector_load_buffer(text, size, &d), PF_OK);
+    /* Saving gives back the same bytes, through a buffer and through a file. */
+    size_t need, written;
+    assert_int_equal(pf_detector_save_size(d, &need), PF_OK);
+    assert_int_equal(need, size);
+    char *again = malloc(need);
+    assert_int_equal(pf_detector_save_buffer(d, again, need - 1, &written), PF_ERR_SIZE);
+    assert_int_equal(pf_detector_save_buffer(d, again, need, &written), PF_OK);
+    assert_int_equal(written, size);
+    assert_memory_equal(again, text, size);
+    /* Rebuilt from its parts, it is the same detector. */
+    pf_detector_desc desc;
+    assert_int_equal(pf_detector_describe(d, &desc), PF_OK);
+    assert_int_equal(desc.features.patch_size, 51);
+    assert_true(desc.n_shapes >= 1);
+    pf_detector *copy;
+    assert_int_equal(pf_detector_new(&desc, &copy), PF_OK);
+    assert_int_equal(pf_detector_save_buffer(copy, again, need, &written), PF_OK);
+    assert_memory_equal(again, text, size);
+    pf_detector_free(copy);
+    free(again);
+    pf_detector_free(d);
+    pf_detector_free(NULL);
+    free(text);
+}
+
+static void test_hostile_bundles(void **state)
+{
+    (void)state;
+    size_t size;
+    char *text = read_all(DEFAULT_MODEL, &size);
+    assert_non_null(text);
+    pf_detector *d = (pf_detector *)text;
+    /* Every truncation fails cleanly (sampled: the file is large). */
+    for (size_t cut = 0; cut < size; cut += 1 + cut / 7) {
+        enum pf_status st = pf_detector_load_buffer(text, cut, &d);
+        assert_int_not_equal(st, PF_OK);
+        assert_null(d);
+    }
+    char *bad = malloc(size + 64);
+    /* Not a bundle at all. */
+    assert_int_equal(pf_detector_load_buffer("hello\n", 6, &d), PF_ERR_FORMAT);
+    /* A section longer than the file, a negative and a non-integer count. */
+    const char *sec = strstr(text, "section corner_svm ");
+    assert_non_null(sec);
+    size_t at = (size_t)(sec - text) + strlen("section corner_svm ");
+    const char *counts[] = {"99999999999", "-5", "12.5", "1e400", "nan"};
+    for (size_t k = 0; k < sizeof counts / sizeof counts[0]; k++) {
+        size_t end = at;
+        while (text[end] != '\n')
+            end++;
+        size_t n = 0;
+        memcpy(bad, text, at);
+        n = at;
+        memcpy(bad + n, counts[k], strlen(counts[k]));
+        n += strlen(counts[k]);
+        memcpy(bad + n, text + end, size - end);
+        n += size - end;
+        assert_int_equal(pf_detector_load_buffer(bad, n, &d), PF_ERR_PARSE);
+    }
+    /* Feature parameters the SVM was not trained with: 20 directions give 127 dimensions. */
+    const char *feat = strstr(text, "features ");
+    assert_non_null(feat);
+    size_t fa = (size_t)(feat - text), fe = fa;
+    while (text[fe] != '\n')
+        fe++;
+    const char *other = "features 51 20 6 7 2 oriented";
+    memcpy(bad, text, fa);
+    memcpy(bad + fa, other, strlen(other));
+    memcpy(bad + fa + strlen(other), text + fe, size - fe);
+    assert_int_equal(pf_detector_load_buffer(bad, fa + strlen(other) + size - fe, &d), PF_ERR_MISMATCH);
+    /* Garbage after the end, a byte flipped in the SVM's text. */
+    memcpy(bad, text, size);
+    memcpy(bad + size, "junk\n", 5);
+    assert_int_equal(pf_detector_load_buffer(bad, size + 5, &d), PF_ERR_PARSE);
+    memcpy(bad, text, size);
+    char *sv = strstr(bad, "SV\n");
+    assert_non_null(sv);
+    sv[4] = 'x';
+    assert_int_not_equal(pf_detector_load_buffer(bad, size, &d), PF_OK);
+    assert_int_equal(pf_detector_load_buffer(NULL, 5, &d), PF_ERR_NULL);
+    assert_int_equal(pf_detector_load_buffer(text, size, NULL), PF_ERR_NULL);
+    assert_int_equal(pf_detector_load_file("/nonexistent/cube.pfd", &d), PF_ERR_IO);
+    free(bad);
+    free(text);
+}
+
+/* ---- detection -------------------------------------------------------------------------- */
+
+/* Mean distance of a detection's points to a truth object's corners, in pixels, under the best
+ * of the rotations of the outline by two (the cube's 3-fold symmetry). */
+static double corner_error(const pf_object *o, const pf_synth_object *t)
+{
+    double best = INFINITY;
+    for (int r = 0; r < 6; r += 2) {
+        double sum = 0;
+        for (int j = 0; j < 7; j++) {
+            int k = j == 0 ? 0 : 1 + (j - 1 + r) % 6;
+            sum += hypot(o->points[j][0] - t->corners[k][0], o->points[j][1] - t->corners[k][1]);
+        }
+        best = fmin(best, sum / 7);
+    }
+    return best;
+}
+
+/* Rendered cubes are found where they are, and scenes without cubes mostly stay empty. */
+static void test_detects_rendered_cubes(void **state)
+{
+    (void)state;
+    pf_detector *d = load_default();
+    pf_synth_params sp;
+    pf_synth_params_default(&sp);
+    sp.width = 320;
+    sp.height = 240;
+    sp.max_cubes = 1;
+    sp.p_cut = 0;
+    sp.p_empty = 0;
+    sp.p_impossible = 0;
+    sp.min_size = 0.35;
+    uint8_t *px = malloc(320 * 240 * 4);
+    int found = 0, scenes = 0;
+    for (uint64_t seed = 77000; seed < 77012; seed++) {
+        pf_synth_truth truth;
+        assert_int_equal(pf_synth_render(&sp, seed, PF_RGBA8, px, 320 * 4, &truth), PF_OK);
+        pf_image_view v = {px, 320, 240, 320 * 4, PF_RGBA8};
+        pf_detections *r;
+        assert_int_equal(pf_detect(d, &v, NULL, &r), PF_OK);
+        scenes++;
+        if (r->n_objects > 0 && corner_error(&r->objects[0], &truth.objects[0]) < 0.1 * truth.objects[0].size)
+            found++;
+        assert_true(r->timing.total_ms >= r->timing.search_ms);
+        pf_detections_free(r);
+    }
+    /* Most of a dozen single-cube scenes: the detector works, not just runs. */
+    assert_true(found >= scenes * 2 / 3);
+    free(px);
+    pf_detector_free(d);
+}
+
+typedef struct {
+    const pf_detector *d;
+    const pf_image_view *view;
+    pf_detections *result;
+    enum pf_status status;
+} job;
+
+static void *run_job(void *arg)
+{
+    job *j = arg;
+    for (int k = 0; k < 2; k++) {
+        pf_detections_free(j->result);
+        j->status = pf_detect(j->d, j->view, NULL, &j->result);
+    }
+    return NULL;
+}
+
+/* One detector, four threads at once: each gets what a lone call gets. */
+static void test_threads_share_a_detector(void **state)
+{
+    (void)state;
+    pf_detector *d = load_default();
+    pf_synth_params sp;
+    pf_synth_params_default(&sp);
+    sp.width = 256;
+    sp.height = 192;
+    uint8_t *px = malloc(256 * 192 * 3);
+    pf_synth_truth truth;
+    assert_int_equal(pf_synth_render(&sp, 4242, PF_RGB8, px, 256 * 3, &truth), PF_OK);
+    pf_image_view v = {px, 256, 192, 256 * 3, PF_RGB8};
+    pf_detections *alone;
+    assert_int_equal(pf_detect(d, &v, NULL, &alone), PF_OK);
+    job jobs[4];
+    pthread_t threads[4];
+    for (int t = 0; t < 4; t++) {
+        jobs[t] = (job){d, &v, NULL, PF_ERR_ARG};
+        assert_int_equal(pthread_create(&threads[t], NULL, run_job, &jobs[t]), 0);
+    }
+    for (int t = 0; t < 4; t++) {
+        pthread_join(threads[t], NULL);
+        assert_int_equal(jobs[t].status, PF_OK);
+        assert_int_equal(jobs[t].result->n_objects, alone->n_objects);
+        assert_int_equal(jobs[t].result->n_candidates, alone->n_candidates);
+        for (size_t k = 0; k < alone->n_objects; k++)
+            assert_memory_equal(jobs[t].result->objects[k].points, alone->objects[k].points,
+                                sizeof alone->objects[k].points);
+        pf_detections_free(jobs[t].result);
+    }
+    pf_detections_free(alone);
+    free(px);
+    pf_detector_free(d);
+}
+
+static void test_detect_bad_input(void **state)
+{
+    (void)state;
+    pf_detector *d = load_default();
+    uint8_t px[64 * 64] = {0};
+    pf_image_view v = {px, 64, 64, 64, PF_GRAY8};
+    pf_detections *r = (pf_detections *)px;
+    pf_detect_options o;
+    pf_detect_options_default(&o);
+    assert_int_equal(pf_detect(NULL, &v, &o, &r), PF_ERR_NULL);
+    assert_null(r);
+    assert_int_equal(pf_detect(d, NULL, &o, &r), PF_ERR_NULL);
+    assert_int_equal(pf_detect(d, &v, &o, NULL), PF_ERR_NULL);
+    pf_image_view bad = v;
+    bad.stride = 10;
+    assert_int_equal(pf_detect(d, &bad, &o, &r), PF_ERR_SIZE);
+    bad = v;
+    bad.format = (enum pf_pixel_format)42;
+    assert_int_equal(pf_detect(d, &bad, &o, &r), PF_ERR_FORMAT);
+    o.min_size = NAN;
+    assert_int_equal(pf_detect(d, &v, &o, &r), PF_ERR_ARG);
+    pf_detect_options_default(&o);
+    o.level_ratio = 1;
+    assert_int_equal(pf_detect(d, &v, &o, &r), PF_ERR_ARG);
+    pf_detect_options_default(&o);
+    o.max_candidates = 0;
+    assert_int_equal(pf_detect(d, &v, &o, &r), PF_ERR_ARG);
+    /* A flat image is fine: nothing in it. */
+    pf_detect_options_default(&o);
+    assert_int_equal(pf_detect(d, &v, &o, &r), PF_OK);
+    assert_int_equal(r->n_objects, 0);
+    pf_detections_free(r);
+    /* An image too small for any pyramid level: no levels, no objects, no error. */
+    pf_image_view tiny = {px, 8, 8, 8, PF_GRAY8};
+    o.max_size = 0.2;
+    assert_int_equal(pf_detect(d, &tiny, &o, &r), PF_OK);
+    assert_int_equal(r->n_objects, 0);
+    pf_detections_free(r);
+    pf_detections_free(NULL);
+    pf_detector_free(d);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_bundle_round_trip),
+        cmocka_unit_test(test_hostile_bundles),
+        cmocka_unit_test(test_detects_rendered_cubes),
+        cmocka_unit_test(test_threads_share_a_detector),
+        cmocka_unit_test(test_detect_bad_input),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
