@@ -188,7 +188,9 @@ int cli_dataset_add_synth(cli_dataset *d, size_t n, uint64_t seed, double target
     pf_synth_params_default(&sp);
     sp.width = 320;
     sp.height = 240;
-    /* Render cubes at about the target size, from 0.75 to 1.3 times it. */
+    /* No clutter: its box-like shapes carry corners the truth does not list, which would be
+     * learnt (and mined) as negatives. Cubes at about the target size, 0.75 to 1.3 times it. */
+    sp.effects &= ~PF_SYNTH_CLUTTER;
     if (target_size > 0) {
         sp.min_size = 0.75 * target_size / (double)sp.height;
         sp.max_size = 1.3 * target_size / (double)sp.height;
@@ -223,6 +225,8 @@ int cli_dataset_add_synth(cli_dataset *d, size_t n, uint64_t seed, double target
             }
         }
         rc = add_image(d, intensity, corners, nc, avoid, na, median_of(sizes, n_sizes));
+        if (rc == 0)
+            d->items[d->n - 1].synthetic = 1;
     }
     free(pixels);
     return rc;
@@ -237,6 +241,7 @@ size_t cli_dataset_views(const cli_dataset *d, pf_corner_image *out)
         out[i].n_corners = it->n_corners;
         out[i].avoid = it->points + 2 * it->n_corners;
         out[i].n_avoid = it->n_avoid;
+        out[i].fresh = it->synthetic;
     }
     return d->n;
 }

@@ -9,6 +9,7 @@ typedef struct cli_dataset_item {
     double *points; /* corners, then points to avoid */
     size_t n_corners, n_avoid;
     double cube_size; /* the median cube's size (longest corner distance), pixels; 0: none */
+    int synthetic;    /* rendered by pf_synth */
 } cli_dataset_item;
 
 typedef struct cli_dataset {

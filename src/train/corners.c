@@ -294,7 +294,7 @@ enum pf_status pf_sample_image(const pf_features *bank, const pf_corner_image *i
     if (set->dim != pf_features_dim(bank))
         return PF_ERR_MISMATCH;
     uint64_t rng = sampling->seed * 0x9e3779b97f4a7c15ull + image_seed;
-    if (!sampling->augment)
+    if (!sampling->augment || image->fresh)
         return sample_one(bank, image, sampling, &rng, set);
     const size_t n_pts = image->n_corners + image->n_avoid;
     double *pts = malloc((2 * n_pts + 2) * sizeof(double));
@@ -309,7 +309,7 @@ enum pf_status pf_sample_image(const pf_features *bank, const pf_corner_image *i
         const size_t w = image->intensity->width, h = image->intensity->height;
         transform_points(image->corners, image->n_corners, w, h, v & 3, v >> 2, pts);
         transform_points(image->avoid, image->n_avoid, w, h, v & 3, v >> 2, pts + 2 * image->n_corners);
-        pf_corner_image ti = {t, pts, image->n_corners, pts + 2 * image->n_corners, image->n_avoid};
+        pf_corner_image ti = {t, pts, image->n_corners, pts + 2 * image->n_corners, image->n_avoid, 0};
         st = sample_one(bank, &ti, sampling, &rng, set);
         pf_image_free(t);
     }

@@ -20,6 +20,7 @@ typedef struct pf_corner_image {
     size_t n_corners;
     const double *avoid;   /* 2 * n_avoid */
     size_t n_avoid;
+    int fresh;             /* 1: a rendered scene, varied enough not to need augmenting */
 } pf_corner_image;
 
 typedef struct pf_corner_sampling {
