@@ -233,6 +233,7 @@
   async function detectSource() {
     if (!state.source || !state.info) {
       $('busy').hidden = true;
+      if (state.source) $('caption').textContent = `${state.source.label}: no detector loaded, so no detection.`;
       return null;
     }
     if (running) {
