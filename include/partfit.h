@@ -637,6 +637,291 @@ PF_API enum pf_status pf_synth_annotate(const pf_synth_truth *truth, const char 
                                         size_t width, size_t height,
                                         pf_annotations *annotations);
 
+/* ---- affine fit (affine.c) --------------------------------------------------------------- */
+
+/*
+ * The weighted maximum-likelihood affine map of the paper (its equations 2 and 3). Model points
+ * x_j (dim = 2 or 3 coordinates each), image points z_j, a mask v_j (1 = observed) and weights
+ * s_j > 0 (inverse variances). With X the (dim + 1) x m matrix of homogeneous model points, Z the
+ * 2 x m matrix of image points (zero columns for the missing ones) and S = diag(v_j s_j):
+ *
+ *     W = S X^T (X S X^T)^-1,    A = Z W,
+ *
+ * the minimiser of  residual(A) = sum_j v_j s_j |z_j - A [x_j; 1]|^2.  A is 2 x (dim + 1): in 2D
+ * a 6-parameter affine map, in 3D an 8-parameter affine camera.
+ *
+ * It is computed without forming an inverse: both point sets are centred on their weighted
+ * centroids (which separates the translation) and scaled to unit RMS, then the dim x dim normal
+ * equations are solved by Cholesky. PF_ERR_DEGENERATE when fewer than dim + 1 points are observed,
+ * when the observed model points are affinely dependent (collinear in 2D, coplanar in 3D: a
+ * Cholesky pivot below 1e-10 of the trace), or when the fitted map is rank-deficient (the
+ * observed image points collinear or coincident: smaller singular value below 1e-9 of the
+ * larger).
+ *
+ * Invariance. Let sigma_1 >= sigma_2 be the singular values of A's linear part and
+ * scale = sqrt(sigma_1 sigma_2) (the square root of the area ratio for a 2D map). Moving all image
+ * points by a similarity (translation, rotation, scale k) multiplies the residual by k^2 and
+ * scale by k, so chi2 = residual / scale^2 is invariant: the residual measured in model units.
+ */
+typedef struct pf_affine_result {
+    size_t dim;            /* 2 or 3 */
+    size_t n_observed;
+    double map[2][4];      /* A: image = map[r][0..dim-1] . x + map[r][dim]; the rest 0 */
+    double residual;       /* sum_j v_j s_j |z_j - A x_j|^2 at the fitted A */
+    double singular[2];    /* sigma_1 >= sigma_2 of A's linear part */
+    double scale;          /* sqrt(sigma_1 sigma_2) */
+    double chi2;           /* residual / scale^2 */
+    double log_likelihood; /* of the paper's noise model, z_j = A x_j + e_j, e_j ~ N(0, I / s_j):
+                              sum_j v_j (log(s_j / 2 pi) - s_j |z_j - A x_j|^2 / 2) */
+} pf_affine_result;
+
+/* model: m x dim doubles (point j at model[j * dim]); points: m x 2 doubles; observed: m flags
+ * (NULL = all observed); weights: m values s_j (NULL = all 1). m <= PF_MAX_PARTS. Values of
+ * missing points are not read. PF_ERR_NULL, PF_ERR_ARG (dim not 2 or 3, a non-finite value,
+ * a weight <= 0), PF_ERR_SIZE (m), PF_ERR_DEGENERATE. No allocation. */
+PF_API enum pf_status pf_affine_fit(size_t dim, size_t m, const double *model,
+                                    const double *points, const unsigned char *observed,
+                                    const double *weights, pf_affine_result *out);
+
+/* ---- shape models (shape.c) -------------------------------------------------------------- */
+
+/*
+ * A shape model: m points x_j in 2D (a template seen from one viewpoint, mapped to the image by
+ * a 2D affine map) or 3D (mapped by an affine camera, so one model covers every viewpoint and,
+ * as any box is an affine image of a cube, every proportion), each with a variance sigma_j^2,
+ * a part type and, for the whole model, a missing-point penalty mu and an orientation rule.
+ *
+ * Noise model: z_j = A x_j + scale(A) e_j, e_j ~ N(0, sigma_j^2 I): the noise is relative to
+ * the object's size in the image, so sigma_j is in model units.
+ *
+ * The shape score of a fit of k observed points (weights s_j = 1 / sigma_j^2):
+ *
+ *     score = mu (k - dim - 1) - chi2 / 2,     chi2 = residual / scale(A)^2   (pf_affine_result)
+ *
+ * It is invariant to translating, rotating and scaling the image points. It is a log-likelihood
+ * ratio of the model against clutter: any dim + 1 points fit exactly, and each point beyond
+ * them that lands exactly where the model puts it is worth mu, less chi2 / 2 for how far off it
+ * is; a missing point is worth nothing. mu is the prior for each missing point,
+ *
+ *     mu = log(a / (2 pi sigma^2)) + log((1 - q) / q),
+ *
+ * the log-odds of a point landing within the model's noise rather than anywhere on the
+ * object's area a (in model units: clutter spread uniformly over it), plus the log-odds q of a
+ * point being missing (sigma^2 the geometric mean of the variances); so fits with different
+ * numbers of missing points compare. A fit whose map turns the orientation triangle (model
+ * points a, b, c) the other way than orientation_sign says is not an image of the model: its
+ * score is -INFINITY. (For cubes: the triangle 0, 1, 2 is counter-clockwise on screen, sign -1,
+ * which tells a view of the front vertex from its mirror image.)
+ *
+ * The gauge. The model is defined only up to an affine map of its points (with the inverse map
+ * folded into every A). Learned models are put in this gauge: centroid at the origin, second
+ * moments the identity (sum_j x_j x_j^T = m I), then rotated so that the first point off the
+ * origin lies on the +x axis, the next one off that line in the upper half plane (y > 0) and,
+ * in 3D, the next one off that plane at z > 0. Variances are in these units.
+ *
+ * Cube models: 7 points, 0 the front vertex (the corner where three faces meet, inside the
+ * outline), 1..6 the outline counter-clockwise on screen, 1 3 5 joined to the front vertex by an
+ * edge, 2 4 6 not. Part types: 0 front vertex (three edges meet, a Y), 1 joined outline
+ * corner (an arrow), 2 far outline corner (an L). The 3D cube is 0, a, a+b, b, b+c, c, c+a for
+ * edge vectors a, b, c.
+ */
+typedef struct pf_shape pf_shape;
+
+typedef struct pf_shape_desc {
+    char name[32];                   /* e.g. "cube"; NUL-terminated, printable, no spaces */
+    size_t dim;                      /* 2 or 3 */
+    size_t n_points;                 /* dim + 2 .. PF_MAX_PARTS */
+    double points[PF_MAX_PARTS][3];  /* unused coordinates 0 */
+    double variance[PF_MAX_PARTS];   /* sigma_j^2 > 0, in model units */
+    int type[PF_MAX_PARTS];          /* part type >= 0, or -1 = any */
+    double missing_penalty;          /* mu >= 0 */
+    int orientation[3];              /* three distinct model points */
+    int orientation_sign;            /* -1 or +1: the required sign; 0 = none */
+} pf_shape_desc;
+
+/* A model from a description (checked: PF_ERR_ARG, PF_ERR_SIZE; the model points must not be
+ * affinely dependent: PF_ERR_DEGENERATE). The description is copied. */
+PF_API enum pf_status pf_shape_new(const pf_shape_desc *desc, pf_shape **out);
+PF_API void pf_shape_free(pf_shape *shape);
+/* The description of a model (a copy). */
+PF_API enum pf_status pf_shape_describe(const pf_shape *shape, pf_shape_desc *out);
+
+/* Puts a description's points in the gauge (above) in place; the variances are left as they
+ * are. PF_ERR_DEGENERATE for affinely dependent points. */
+PF_API enum pf_status pf_shape_desc_gauge(pf_shape_desc *desc);
+
+/* The ideal cube: in 3D a unit cube's 7 visible corners, in 2D their isometric view, put in
+ * the gauge, with variance 0.0025 per point, the cube's types and orientation, and mu for the
+ * isometric view's area with a tenth of the points missing (8.15). */
+PF_API enum pf_status pf_shape_cube(size_t dim, pf_shape **out);
+
+typedef struct pf_shape_result {
+    pf_affine_result affine;  /* the fit with weights 1 / sigma_j^2 */
+    size_t n_missing;
+    int orientation;          /* sign of the fitted image of the orientation triangle */
+    double score;             /* mu (k - dim - 1) - chi2 / 2, or -INFINITY (orientation) */
+    double log_likelihood;    /* of the model's noise model, an image density:
+                                 sum_j v_j (log(s_j / (2 pi scale^2))) - chi2 / 2 */
+} pf_shape_result;
+
+/* Fits a model to m = n_points image points (m x 2 doubles; observed: NULL = all). As
+ * pf_affine_fit for errors. No allocation. */
+PF_API enum pf_status pf_shape_fit(const pf_shape *shape, const double *points,
+                                   const unsigned char *observed, pf_shape_result *out);
+
+/*
+ * Shape model files: UTF-8 text, one item a line, '#' starts a comment line, blank lines
+ * allowed, fields separated by spaces or tabs, numbers in JSON's grammar. Version 1:
+ *
+ *     partfit-shape 1                 first line, exactly
+ *     name cube
+ *     dim 3
+ *     missing_penalty 1
+ *     orientation 0 1 2 -1            triangle and sign (-1, 0, +1)
+ *     points 7                        then exactly that many lines:
+ *     point X Y [Z] VARIANCE TYPE     (Z only when dim is 3)
+ *
+ * Every key once, in this order; anything else is PF_ERR_PARSE, as are values out of range.
+ */
+PF_API enum pf_status pf_shape_load_buffer(const void *data, size_t size, pf_shape **out);
+PF_API enum pf_status pf_shape_load_file(const char *path, pf_shape **out);
+/* The file's text: its length (without a NUL), then the text into a buffer (a NUL follows when
+ * there is room), or into a file. Numbers are written so that they read back exactly. */
+PF_API enum pf_status pf_shape_text_size(const pf_shape *shape, size_t *size);
+PF_API enum pf_status pf_shape_text(const pf_shape *shape, char *buffer, size_t capacity,
+                                    size_t *written);
+PF_API enum pf_status pf_shape_save_file(const pf_shape *shape, const char *path);
+
+/*
+ * Learning a model by EM (the paper's section 3). Examples are annotated objects (n_parts = m,
+ * visible flags for missing points). The noise model above, with each example i's scale a free
+ * parameter s_i, gives the log-likelihood
+ *
+ *   L = sum_i sum_{j observed in i} [ -log(2 pi sigma_j^2 s_i^2) - |z_ij - A_i x_j|^2 / (2 sigma_j^2 s_i^2) ]
+ *
+ * and each iteration maximises it exactly over one block of unknowns at a time, so L never
+ * decreases: (1) for every example its map A_i by the closed form, its scale s_i, and, when
+ * relabelings are given, which of them it takes (the one with the largest L_i); (2) every
+ * model point x_j by weighted least squares over the examples that observe it; (3) every
+ * variance sigma_j^2 (or, unweighted, one shared variance: S = identity up to scale);
+ * (4) the gauge, which changes nothing in L. It stops when L gains less than tolerance per
+ * example. Examples with too few points to constrain the shape (dim + 2 observed points at
+ * least) are left out. The initial model is init (same m and dim) or else an affine
+ * factorisation (Tomasi-Kanade: the top dim eigenvectors of the normalised, centred complete
+ * examples), which needs dim + 1 complete examples.
+ *
+ * Reported variances. The free scales s_i serve the likelihood; the score measures the noise
+ * against scale(A_i), and the maximum-likelihood variances are biased low, as the maps absorb
+ * 2 (dim + 1) degrees of freedom of each example. So the model gets, at the end, each point's
+ * squared residuals over scale(A_i)^2 divided by their expected value sum_i (1 - leverage_ij):
+ * unbiased under the noise model. mu, unless given, is the prior above with a the mean area of
+ * the examples' convex hulls over scale(A_i)^2 and q the fraction of points missing (clamped to
+ * [0.02, 0.5]).
+ */
+typedef struct pf_shape_learn_params {
+    size_t dim;                        /* 2 or 3; default 2 */
+    int max_iterations;                /* >= 1; default 200 */
+    double tolerance;                  /* >= 0; default 1e-6 */
+    int weighted;                      /* 1 (default): a variance per point; 0: one shared */
+    const unsigned char *relabelings;  /* n_relabelings x m: relabeling k reads the example's
+                                          point relabelings[k * m + j] as model point j
+                                          (permutations); NULL = the labels as given */
+    size_t n_relabelings;
+    double missing_penalty;            /* the model's mu >= 0; default NAN: learnt (above) */
+    const char *name;                  /* the model's name; default "shape" (or init's) */
+} pf_shape_learn_params;
+
+typedef struct pf_shape_learn_info {
+    int iterations;
+    int converged;          /* 1 if it stopped by the tolerance */
+    size_t n_used;          /* examples used */
+    double log_likelihood;  /* L at the end */
+    double *trace;          /* optional, the caller's: L after each iteration */
+    size_t trace_capacity;  /* entries trace has room for */
+    size_t trace_len;       /* entries written */
+    unsigned char *chosen;  /* optional, the caller's, n entries: the relabeling each example
+                               took (255 for an example left out) */
+} pf_shape_learn_info;
+
+PF_API void pf_shape_learn_params_default(pf_shape_learn_params *params);
+/* info may be NULL. PF_ERR_SIZE (n = 0, or m out of range), PF_ERR_MISMATCH (an example or
+ * init of another size or dimension), PF_ERR_ARG, PF_ERR_DEGENERATE (too few usable examples,
+ * or no initial model), PF_ERR_NOMEM. */
+PF_API enum pf_status pf_shape_learn(const pf_object_annotation *examples, size_t n,
+                                     const pf_shape_learn_params *params, const pf_shape *init,
+                                     pf_shape **out, pf_shape_learn_info *info);
+
+/* The 6 relabelings of a cube's outline (cyclic shifts 0..5 of points 1..6; point 0 stays),
+ * 6 x 7 entries for pf_shape_learn_params.relabelings. The even shifts are the cube's 3-fold
+ * symmetry; the odd ones exchange joined and far corners, for labels that start anywhere. */
+#define PF_CUBE_RELABELINGS 6
+PF_API const unsigned char *pf_cube_relabelings(void);
+
+/* Puts 7 visible corners of a cube in partfit's order as far as geometry tells: the front
+ * vertex is the one inside the convex hull of the others, the outline follows counter-clockwise
+ * on screen starting at the corner with the smallest y (then smallest x). Which outline corners
+ * are joined to the front vertex is left to the shape model (pf_cube_relabelings).
+ * PF_ERR_ARG unless 7 visible finite parts; PF_ERR_DEGENERATE unless exactly one corner lies
+ * strictly inside the hull of the others. */
+PF_API enum pf_status pf_cube_canonicalize(pf_object_annotation *object);
+
+/* ---- correspondence search (search.c) ---------------------------------------------------- */
+
+/*
+ * Which candidate is which model point. An assignment gives each model point j a distinct
+ * candidate c(j) or marks it missing, at most max_missing missing and at least dim + 1 observed,
+ * a candidate only where its type is -1, the point's type is -1, or they are equal. Its
+ * objective (one formula):
+ *
+ *     F = beta * sum_{j observed} confidence(c(j))  +  score
+ *       = beta * sum_{j observed} confidence(c(j))  +  mu (k - dim - 1)  -  chi2 / 2
+ *
+ * with score the shape score of the fit of the candidates' positions (pf_shape_fit; an
+ * assignment whose fit fails, as degenerate, or whose orientation is wrong has none), k the
+ * observed points and beta = confidence_weight (1 for confidences that are log-odds). The
+ * search returns the assignment of the largest F if F >= threshold, ties going to the smallest
+ * vector (c(0), c(1), ...) with a missing point counted as larger than any index; then again on
+ * the candidates not yet used, up to capacity detections.
+ *
+ * exhaustive = 1 tries every assignment: the definition, for small n (pf_search_count).
+ * exhaustive = 0 (the default) finds the same detections by branch and bound (see search.c
+ * and the README): candidates in confidence order seed the map, which then confines every
+ * further point to a disc around where the map puts it, with bounds that never discard an
+ * assignment that could win.
+ */
+typedef struct pf_search_params {
+    size_t max_missing;        /* default 3 */
+    double confidence_weight;  /* beta >= 0; default 1 */
+    double threshold;          /* default 0; -INFINITY for the best assignment whatever it is */
+    int exhaustive;            /* default 0 */
+} pf_search_params;
+
+typedef struct pf_detection {
+    double objective;                /* F */
+    double confidence;               /* sum of the observed candidates' confidences */
+    ptrdiff_t candidate[PF_MAX_PARTS]; /* index into the candidates; -1 = missing */
+    double points[PF_MAX_PARTS][2];  /* the candidate's position; a missing point's from the map */
+    pf_shape_result fit;             /* fit.score is the shape score */
+} pf_detection;
+
+typedef struct pf_search_stats {
+    double fits;        /* affine fits evaluated (partial and complete) */
+    double assignments; /* complete assignments scored */
+} pf_search_stats;
+
+PF_API void pf_search_params_default(pf_search_params *params);
+
+/* candidates: n of them (finite x, y, confidence; type >= -1); detections: room for capacity;
+ * stats may be NULL. PF_ERR_NULL, PF_ERR_ARG, PF_ERR_SIZE (capacity 0, n too large),
+ * PF_ERR_NOMEM. On success *n_detections (possibly 0) of them are written, best first. */
+PF_API enum pf_status pf_search(const pf_shape *shape, const pf_candidate *candidates, size_t n,
+                                const pf_search_params *params, pf_detection *detections,
+                                size_t capacity, size_t *n_detections, pf_search_stats *stats);
+
+/* The assignments of m model points to n candidates with at most max_missing missing, by the
+ * formula sum_{k=0..max_missing} C(m, k) P(n, m - k): what trying them all costs. */
+PF_API double pf_search_count(size_t m, size_t n, size_t max_missing);
+
 #ifdef __cplusplus
 }
 #endif

@@ -1,0 +1,1377 @@
+/*
+ * The correspondence search: the assignment of candidates to model points with the largest
+ * objective F = beta sum conf - chi2 / 2 - mu n_missing (partfit.h), by brute force (the
+ * definition) or by an exact branch and bound.
+ *
+ * The branch and bound
+ * --------------------
+ * Candidates are ranked by confidence (ties by index). Every assignment is reached from one
+ * "seed": walk its observed points in rank order and keep a point when its model point is
+ * independent of those kept so far (farther than tau from their affine span, in model units),
+ * until dim + 1 are kept. Points skipped on the way lie (within tau) in the span of the seed
+ * members ranked above them. So the search
+ *   1. picks seed members in rank order, each with a model point independent of the previous
+ *      ones (phase 1), and
+ *   2. completes the assignment (phase 2): a model point j that became dependent once the
+ *      first u seed members were in may only take candidates ranked below member u; one
+ *      still independent of the whole seed may take none (it is missing).
+ * tau only decides which seed an assignment has, never whether it is found.
+ *
+ * Bounds. Write P for the observed points assigned so far, C for any completion of it.
+ *   Confidence: each undecided point adds at most beta times the best confidence it may still
+ *   take, or -mu as missing (at most max_missing missing), whichever is larger - the
+ *   candidates are in rank order, so this is exact bookkeeping, not a guess.
+ *   Shape: the residual is a sum of non-negative terms, so for every map A,
+ *     r_C(A) >= r_P(A) = r_P* + |(L - L_P*) M_P^1/2|_F^2 + W |t' - t'*|^2
+ *                     >= r_P* + lambda |L - L_P*|_F^2,
+ *   the exact expansion of a weighted least-squares residual around its minimum (M_P the
+ *   centred weighted scatter of P's model points, lambda its smallest eigenvalue). The score
+ *   divides by scale(A)^2 = sigma_1 sigma_2 <= ((sigma_1 + sigma_2) / 2)^2, and the mean of the
+ *   singular values moves by at most |L - L_P*|_2 <= |L - L_P*|_F (Weyl). So with
+ *   delta = |L_C - L_P*|_F and abar the mean singular value of L_P*, a completion that can still
+ *   reach the best F so far (chi2_C <= 2 Gamma, Gamma = confidence bound - best) satisfies
+ *     r_P* + lambda delta^2 <= r_C(A_C) <= 2 Gamma scale(A_C)^2 <= 2 Gamma (abar + delta)^2.
+ *   If no delta >= 0 does, P is pruned; otherwise delta <= delta_max and every such completion
+ *   has scale^2 <= S_max = (abar + delta_max)^2. Adding point j at image point z raises the
+ *   least-squares residual by exactly w_j |z - A_P* x_j|^2 / (1 + w_j h_j) (h_j the leverage
+ *   of x_j), so z must lie within
+ *     |z - A_P* x_j|^2 <= (2 Gamma S_max - r_P*) (1 + w_j h_j) / w_j
+ *   of where the partial map puts it: a disc, looked up in a grid. Likewise a partial map whose
+ *   orientation triangle is turned the wrong way is pruned when delta_max |E|_2 is below the
+ *   smallest singular value of the triangle's image (E its model edges): no completion can
+ *   turn it back.
+ * Nodes are pruned only when their bound is below the best F so far by more than a relative
+ * 1e-9, leaves are scored by the same function as the brute force, and ties compare
+ * assignment vectors, so the result is the brute force's.
+ */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "internal.h"
+#include "shape.h"
+
+#define TOL 1e-9
+#define MISSING (-2)
+#define UNDECIDED (-1)
+/* Seed independence, relative to the model's RMS radius. */
+#define TAU 0.2
+#define CACHE_SIZE 4096 /* power of 2 */
+
+typedef struct cand {
+    double x, y, conf;
+    int type;
+    size_t index; /* in the caller's array */
+} cand;
+
+typedef struct list {
+    const size_t *item; /* ranks, ascending */
+    size_t len;
+} list;
+
+typedef struct search {
+    const pf_shape *shape;
+    size_t dim, m, max_missing;
+    double beta, mu, threshold, offset;
+    double floor_F;      /* this pass looks only at assignments with F >= floor_F */
+    size_t n;            /* active candidates, by rank */
+    cand *c;
+    unsigned char *used; /* by rank */
+    size_t *compat;      /* m lists of the ranks each model point may take, ascending */
+    size_t *compat_len;
+    /* the grid of active candidates: cell_start[k]..cell_start[k + 1] in cell_item */
+    double gx0, gy0, cell, inv_cell;
+    size_t gw, gh;
+    size_t *cell_start, *cell_item;
+    size_t *pool; /* lists per depth: (m + 1) x m x n ranks */
+    pf__subset *cache;       /* entries are valid where cache_used is set */
+    unsigned char *cache_used;
+    bool untyped;        /* every point may take every candidate */
+    size_t kleft;        /* missing points still allowed, at the seed's last member */
+    double tau;          /* in model units */
+    double orient_norm;  /* |E|_2 of the orientation triangle's model edges */
+    /* the best so far */
+    bool have_best;
+    double best_F;
+    ptrdiff_t best[PF_MAX_PARTS]; /* caller indices, -1 missing */
+    int best_assign[PF_MAX_PARTS]; /* ranks, as evaluated */
+    double best_conf;
+    double fits, leaves;
+} search;
+
+/* Per-search-path state. */
+typedef struct state {
+    int assign[PF_MAX_PARTS]; /* rank, MISSING or UNDECIDED */
+    size_t floor_rank[PF_MAX_PARTS]; /* candidates must rank above (index >) this; SIZE_MAX none */
+    bool has_floor[PF_MAX_PARTS];
+    size_t n_missing;
+    double conf;            /* sum of assigned confidences, model-point order not needed here */
+} state;
+
+static bool compatible(int cand_type, int point_type)
+{
+    return cand_type < 0 || point_type < 0 || cand_type == point_type;
+}
+
+/* What a node must reach, in the units the bounds use: F without its constant part
+ * mu (m - dim - 1), so that an observed point adds its confidence and a missing one -mu. */
+static double bound_of(const search *s)
+{
+    return (s->have_best && s->best_F > s->floor_F ? s->best_F : s->floor_F) - s->offset;
+}
+
+static double tol_of(double bound)
+{
+    return isfinite(bound) ? TOL * (1 + fabs(bound)) : 0;
+}
+
+/* ---- the objective, shared by both searches -------------------------------------------- */
+
+/* F of a complete assignment (ranks, or MISSING). False when it has none. */
+static bool evaluate(search *s, const int *assign, double *F, double *conf_sum)
+{
+    double z[PF_MAX_PARTS][2];
+    unsigned char obs[PF_MAX_PARTS];
+    double conf = 0, score;
+    for (size_t j = 0; j < s->m; j++) {
+        obs[j] = assign[j] >= 0;
+        if (obs[j]) {
+            const cand *c = &s->c[assign[j]];
+            z[j][0] = c->x;
+            z[j][1] = c->y;
+            conf += c->conf;
+        } else {
+            z[j][0] = z[j][1] = 0;
+        }
+    }
+    s->fits++;
+    s->leaves++;
+    if (pf__shape_score(s->shape, (const double(*)[2])z, obs, &score) != PF_OK ||
+        !isfinite(score))
+        return false;
+    *F = s->beta * conf + score;
+    *conf_sum = conf;
+    return isfinite(*F);
+}
+
+static bool lex_less(const ptrdiff_t *a, const ptrdiff_t *b, size_t m)
+{
+    for (size_t j = 0; j < m; j++) {
+        size_t x = a[j] < 0 ? SIZE_MAX : (size_t)a[j], y = b[j] < 0 ? SIZE_MAX : (size_t)b[j];
+        if (x != y)
+            return x < y;
+    }
+    return false;
+}
+
+static void leaf(search *s, const int *assign)
+{
+    double F, conf;
+    if (!evaluate(s, assign, &F, &conf) || F < s->floor_F)
+        return;
+    ptrdiff_t v[PF_MAX_PARTS];
+    for (size_t j = 0; j < s->m; j++)
+        v[j] = assign[j] >= 0 ? (ptrdiff_t)s->c[assign[j]].index : -1;
+    if (s->have_best && (F < s->best_F || (F == s->best_F && !lex_less(v, s->best, s->m))))
+        return;
+    s->have_best = true;
+    s->best_F = F;
+    memcpy(s->best, v, sizeof v);
+    memcpy(s->best_assign, assign, s->m * sizeof *assign);
+    s->best_conf = conf;
+}
+
+/* ---- brute force ---------------------------------------------------------------------- */
+
+static void brute(search *s, int *assign, size_t j, size_t n_missing)
+{
+    if (j == s->m) {
+        leaf(s, assign);
+        return;
+    }
+    for (size_t r = 0; r < s->n; r++) {
+        if (s->used[r] || !compatible(s->c[r].type, s->shape->type[j]))
+            continue;
+        s->used[r] = 1;
+        assign[j] = (int)r;
+        brute(s, assign, j + 1, n_missing);
+        s->used[r] = 0;
+    }
+    if (n_missing < s->max_missing) {
+        assign[j] = MISSING;
+        brute(s, assign, j + 1, n_missing + 1);
+    }
+    assign[j] = UNDECIDED;
+}
+
+/* ---- bounds ---------------------------------------------------------------------------- */
+
+/* The best total of the undecided points' contributions g (beta x best confidence, -INFINITY
+ * when none may be taken), each replaceable by -mu while at most k_left are missing. */
+static double completion(const double *g, size_t n, size_t k_left, double mu)
+{
+    double gain[PF_MAX_PARTS], sum = 0;
+    size_t n_gain = 0, impossible = 0;
+    for (size_t i = 0; i < n; i++) {
+        if (g[i] == -INFINITY) {
+            impossible++;
+            continue;
+        }
+        sum += g[i];
+        if (-mu > g[i])
+            gain[n_gain++] = -mu - g[i];
+    }
+    if (impossible > k_left)
+        return -INFINITY;
+    sum -= mu * (double)impossible;
+    k_left -= impossible;
+    /* Take the k_left largest gains. */
+    for (size_t i = 0; i < n_gain && i < k_left; i++) {
+        size_t best = i;
+        for (size_t k = i + 1; k < n_gain; k++)
+            if (gain[k] > gain[best])
+                best = k;
+        double t = gain[i];
+        gain[i] = gain[best];
+        gain[best] = t;
+        sum += gain[i];
+    }
+    return sum;
+}
+
+/* The best confidence model point j may take above-floor in list l (unused), as beta x conf. */
+static double cap_of(const search *s, list l)
+{
+    for (size_t k = 0; k < l.len; k++)
+        if (!s->used[l.item[k]])
+            return s->beta * s->c[l.item[k]].conf;
+    return -INFINITY;
+}
+
+/* The ranks point j may take, ranked below floor (all when there is none). */
+static list compat_after(const search *s, size_t j, bool has_floor, size_t floor_rank)
+{
+    const size_t *a = s->compat + j * s->n;
+    size_t len = s->compat_len[j];
+    if (!has_floor)
+        return (list){a, len};
+    size_t lo = 0, hi = len; /* first item > floor_rank */
+    while (lo < hi) {
+        size_t mid = (lo + hi) / 2;
+        if (a[mid] <= floor_rank)
+            lo = mid + 1;
+        else
+            hi = mid;
+    }
+    return (list){a + lo, len - lo};
+}
+
+/* ---- fits of model subsets (cached: the model part of a fit depends only on which points) - */
+
+static void subset_fill(const pf_shape *shape, uint32_t mask, pf__subset *e)
+{
+    memset(e, 0, sizeof *e);
+    e->mask = mask;
+    double zero[PF_MAX_PARTS][2];
+    unsigned char obs[PF_MAX_PARTS];
+    for (size_t j = 0; j < shape->m; j++) {
+        zero[j][0] = zero[j][1] = 0;
+        obs[j] = (mask >> j) & 1u;
+    }
+    pf__affine f;
+    e->ok = pf__affine_solve(shape->dim, shape->m, (const double(*)[3])shape->x,
+                             (const double(*)[2])zero, obs, shape->weight,
+                             PF__AFFINE_BOUNDS | PF__AFFINE_SINGULAR_MAP_OK, &f) == PF_OK;
+    if (e->ok) {
+        e->W = f.weight_sum;
+        memcpy(e->xbar, f.centroid, sizeof e->xbar);
+        memcpy(e->Minv, f.scatter_inv, sizeof e->Minv);
+        /* A margin for rounding: a smaller lambda only widens the discs. */
+        double tr = 0;
+        for (size_t a = 0; a < shape->dim; a++)
+            tr += 1 / e->Minv[a][a];
+        e->lambda = f.lambda_min - 1e-12 * tr;
+    }
+}
+
+/* The model side of the fit of a set of points: from the model's table, or a small cache. */
+static const pf__subset *subset_of(search *s, uint32_t mask, pf__subset *scratch)
+{
+    if (s->shape->subsets)
+        return &s->shape->subsets[mask];
+    uint32_t h = (mask * 2654435761u) & (CACHE_SIZE - 1);
+    pf__subset *e = scratch;
+    for (size_t probe = 0; probe < 16; probe++) {
+        size_t k = (h + probe) & (CACHE_SIZE - 1);
+        if (s->cache_used[k] && s->cache[k].mask == mask)
+            return &s->cache[k];
+        if (!s->cache_used[k]) {
+            s->cache_used[k] = 1;
+            e = &s->cache[k];
+            break;
+        }
+    }
+    subset_fill(s->shape, mask, e);
+    return e;
+}
+
+/* The partial fit of the observed points of a state: L, t, residual, mean singular value. */
+typedef struct pfit {
+    const pf__subset *sub;
+    double L[2][3], t[2], r, abar;
+} pfit;
+
+static bool partial_fit(search *s, const state *st, pfit *out, pf__subset *scratch)
+{
+    uint32_t mask = 0;
+    for (size_t j = 0; j < s->m; j++)
+        if (st->assign[j] >= 0)
+            mask |= 1u << j;
+    const pf__subset *sub = subset_of(s, mask, scratch);
+    if (!sub->ok)
+        return false;
+    s->fits++;
+    const pf_shape *sh = s->shape;
+    size_t d = s->dim;
+    double zbar[2] = {0, 0};
+    for (size_t j = 0; j < s->m; j++)
+        if (st->assign[j] >= 0) {
+            const cand *c = &s->c[st->assign[j]];
+            zbar[0] += sh->weight[j] * c->x;
+            zbar[1] += sh->weight[j] * c->y;
+        }
+    zbar[0] /= sub->W;
+    zbar[1] /= sub->W;
+    double B[2][3] = {{0}};
+    for (size_t j = 0; j < s->m; j++)
+        if (st->assign[j] >= 0) {
+            const cand *c = &s->c[st->assign[j]];
+            double e0 = c->x - zbar[0], e1 = c->y - zbar[1];
+            for (size_t a = 0; a < d; a++) {
+                double dx = sh->x[j][a] - sub->xbar[a];
+                B[0][a] += sh->weight[j] * e0 * dx;
+                B[1][a] += sh->weight[j] * e1 * dx;
+            }
+        }
+    for (size_t row = 0; row < 2; row++) {
+        out->t[row] = zbar[row];
+        for (size_t a = 0; a < 3; a++) {
+            double v = 0;
+            if (a < d)
+                for (size_t k = 0; k < d; k++)
+                    v += B[row][k] * sub->Minv[k][a];
+            out->L[row][a] = v;
+        }
+        for (size_t a = 0; a < d; a++)
+            out->t[row] -= out->L[row][a] * sub->xbar[a];
+    }
+    double r = 0;
+    for (size_t j = 0; j < s->m; j++)
+        if (st->assign[j] >= 0) {
+            const cand *c = &s->c[st->assign[j]];
+            double e0 = c->x - out->t[0], e1 = c->y - out->t[1];
+            for (size_t a = 0; a < d; a++) {
+                e0 -= out->L[0][a] * sh->x[j][a];
+                e1 -= out->L[1][a] * sh->x[j][a];
+            }
+            r += sh->weight[j] * (e0 * e0 + e1 * e1);
+        }
+    double fro2, prod = pf__map_area(d, (const double(*)[3])out->L, &fro2);
+    out->sub = sub;
+    /* Margins for rounding: a smaller residual and a larger abar only widen the discs. */
+    out->r = r * (1 - 1e-12);
+    out->abar = 0.5 * sqrt(fro2 + 2 * prod) * (1 + 1e-12) + 1e-300;
+    return true;
+}
+
+/* ---- phase 2: completing an assignment ------------------------------------------------- */
+
+static void gather_grid(const search *s, size_t j, list from, double px, double py, double rho2,
+                        size_t *out, size_t *n_out)
+{
+    /* Which cells the disc touches; fall back to the list when that is not fewer. */
+    double rho = sqrt(rho2);
+    double fx0 = floor((px - rho - s->gx0) / s->cell), fx1 = floor((px + rho - s->gx0) / s->cell);
+    double fy0 = floor((py - rho - s->gy0) / s->cell), fy1 = floor((py + rho - s->gy0) / s->cell);
+    if (fx1 < 0 || fy1 < 0 || fx0 >= (double)s->gw || fy0 >= (double)s->gh) {
+        *n_out = 0;
+        return;
+    }
+    size_t x0 = fx0 < 0 ? 0 : (size_t)fx0, y0 = fy0 < 0 ? 0 : (size_t)fy0;
+    size_t x1 = fx1 >= (double)s->gw ? s->gw - 1 : (size_t)fx1;
+    size_t y1 = fy1 >= (double)s->gh ? s->gh - 1 : (size_t)fy1;
+    size_t n = 0;
+    double cells = (double)(x1 - x0 + 1) * (double)(y1 - y0 + 1);
+    size_t floor_rank = from.len ? from.item[0] : SIZE_MAX; /* items are > the real floor */
+    if (cells * 2 >= (double)from.len) {
+        for (size_t k = 0; k < from.len; k++) {
+            const cand *c = &s->c[from.item[k]];
+            double dx = c->x - px, dy = c->y - py;
+            if (!s->used[from.item[k]] && dx * dx + dy * dy <= rho2)
+                out[n++] = from.item[k];
+        }
+        *n_out = n;
+        return;
+    }
+    for (size_t gy = y0; gy <= y1; gy++)
+        for (size_t gx = x0; gx <= x1; gx++) {
+            size_t k = gy * s->gw + gx;
+            for (size_t q = s->cell_start[k]; q < s->cell_start[k + 1]; q++) {
+                size_t rank = s->cell_item[q];
+                if (rank < floor_rank || s->used[rank])
+                    continue;
+                const cand *c = &s->c[rank];
+                double dx = c->x - px, dy = c->y - py;
+                if (dx * dx + dy * dy <= rho2 && compatible(c->type, s->shape->type[j]))
+                    out[n++] = rank;
+            }
+        }
+    /* Back to rank order (the cells' items each are, so this is a merge of short runs). */
+    for (size_t i = 1; i < n; i++)
+        for (size_t k = i; k > 0 && out[k] < out[k - 1]; k--) {
+            size_t t = out[k];
+            out[k] = out[k - 1];
+            out[k - 1] = t;
+        }
+    *n_out = n;
+}
+
+static void complete(search *s, state *st, list *lists, size_t depth);
+
+/* Undecided points' lists at a node: inherited, or from the floors at the root. */
+static void node(search *s, state *st, list *parent, size_t depth)
+{
+    size_t m = s->m;
+    size_t undecided[PF_MAX_PARTS], nu = 0;
+    for (size_t j = 0; j < m; j++)
+        if (st->assign[j] == UNDECIDED)
+            undecided[nu++] = j;
+    if (nu == 0) {
+        leaf(s, st->assign);
+        return;
+    }
+    list lists[PF_MAX_PARTS];
+    for (size_t i = 0; i < nu; i++) {
+        size_t j = undecided[i];
+        lists[j] = parent ? parent[j] : compat_after(s, j, st->has_floor[j], st->floor_rank[j]);
+    }
+    double bound = bound_of(s), tol = tol_of(bound);
+    double g[PF_MAX_PARTS];
+    for (size_t i = 0; i < nu; i++)
+        g[i] = cap_of(s, lists[undecided[i]]);
+    size_t k_left = s->max_missing - st->n_missing;
+    double ub = s->beta * st->conf - s->mu * (double)st->n_missing +
+                completion(g, nu, k_left, s->mu);
+    if (ub < bound - tol)
+        return;
+
+    /* Geometry, when the partial fit exists and there is a finite best to beat. */
+    pfit f;
+    pf__subset scratch;
+    if (isfinite(bound) && partial_fit(s, st, &f, &scratch)) {
+        double gamma = ub - bound + tol;
+        double lambda = f.sub->lambda, abar = f.abar, r = f.r;
+        int round = -1;
+again:
+        round++;
+        double smax = INFINITY, dmax = INFINITY;
+        if (lambda > 2 * gamma) {
+            double a = lambda - 2 * gamma;
+            double disc = lambda * (2 * gamma * abar * abar - r) + 2 * gamma * r;
+            if (disc < 0)
+                return; /* no completion reaches the best */
+            dmax = (2 * gamma * abar + sqrt(disc)) / a;
+            smax = (abar + dmax) * (abar + dmax);
+        }
+        if (s->shape->orient_sign != 0 && isfinite(dmax)) {
+            pf__affine pa;
+            memset(&pa, 0, sizeof pa);
+            pa.dim = s->dim;
+            memcpy(pa.L, f.L, sizeof pa.L);
+            double margin;
+            const pf_shape *sh = s->shape;
+            int o = pf__affine_orientation(&pa, sh->x[sh->orient[0]], sh->x[sh->orient[1]],
+                                           sh->x[sh->orient[2]], &margin);
+            if (o != sh->orient_sign && dmax * s->orient_norm * (1 + 1e-9) < margin)
+                return;
+        }
+        if (isfinite(smax)) {
+            double budget = 2 * gamma * smax - r;
+            if (budget < 0)
+                budget = 0;
+            const pf__subset *sub = f.sub;
+            for (size_t i = 0; i < nu; i++) {
+                size_t j = undecided[i];
+                const double *x = s->shape->x[j];
+                double px = f.t[0], py = f.t[1], dx[3] = {0, 0, 0}, q = 0;
+                for (size_t a = 0; a < s->dim; a++) {
+                    px += f.L[0][a] * x[a];
+                    py += f.L[1][a] * x[a];
+                    dx[a] = x[a] - sub->xbar[a];
+                }
+                for (size_t a = 0; a < s->dim; a++)
+                    for (size_t b = 0; b < s->dim; b++)
+                        q += dx[a] * sub->Minv[a][b] * dx[b];
+                double w = s->shape->weight[j];
+                double h = 1 / sub->W + (q > 0 ? q : 0);
+                double rho2 = budget * (1 + w * h) / w * (1 + 1e-9);
+                size_t *out = s->pool + (depth * m + j) * s->n, n_out;
+                gather_grid(s, j, lists[j], px, py, rho2, out, &n_out);
+                lists[j] = (list){out, n_out};
+            }
+            for (size_t i = 0; i < nu; i++)
+                g[i] = cap_of(s, lists[undecided[i]]);
+            ub = s->beta * st->conf - s->mu * (double)st->n_missing +
+                 completion(g, nu, k_left, s->mu);
+            if (ub < bound - tol)
+                return;
+            if (round == 0 && ub - bound + tol < 0.5 * gamma) {
+                gamma = ub - bound + tol; /* much less slack: filter the lists again */
+                goto again;
+            }
+        }
+    }
+    complete(s, st, lists, depth);
+}
+
+/* Branches on the undecided point with the fewest choices. */
+static void complete(search *s, state *st, list *lists, size_t depth)
+{
+    size_t m = s->m, best_j = m, best_len = SIZE_MAX;
+    for (size_t j = 0; j < m; j++)
+        if (st->assign[j] == UNDECIDED && lists[j].len < best_len) {
+            best_len = lists[j].len;
+            best_j = j;
+        }
+    size_t j = best_j;
+    list l = lists[j];
+    size_t k_left = s->max_missing - st->n_missing;
+    /* The bound without j, to price each choice for it. */
+    double g[PF_MAX_PARTS];
+    size_t nu = 0;
+    for (size_t i = 0; i < m; i++)
+        if (st->assign[i] == UNDECIDED && i != j)
+            g[nu++] = cap_of(s, lists[i]);
+    for (size_t k = 0; k < l.len; k++) {
+        size_t rank = l.item[k];
+        if (s->used[rank])
+            continue;
+        double bound = bound_of(s), tol = tol_of(bound);
+        double ub = s->beta * (st->conf + s->c[rank].conf) - s->mu * (double)st->n_missing +
+                    completion(g, nu, k_left, s->mu);
+        if (ub < bound - tol)
+            break; /* the rest have lower confidence */
+        s->used[rank] = 1;
+        st->assign[j] = (int)rank;
+        st->conf += s->c[rank].conf;
+        node(s, st, lists, depth + 1);
+        st->conf -= s->c[rank].conf;
+        st->assign[j] = UNDECIDED;
+        s->used[rank] = 0;
+        /* Other points' caps may have been taken by this rank: recompute. */
+        nu = 0;
+        for (size_t i = 0; i < m; i++)
+            if (st->assign[i] == UNDECIDED && i != j)
+                g[nu++] = cap_of(s, lists[i]);
+    }
+    if (k_left > 0) {
+        double bound = bound_of(s), tol = tol_of(bound);
+        double ub = s->beta * st->conf - s->mu * (double)(st->n_missing + 1) +
+                    completion(g, nu, k_left - 1, s->mu);
+        if (ub >= bound - tol) {
+            st->assign[j] = MISSING;
+            st->n_missing++;
+            node(s, st, lists, depth + 1);
+            st->n_missing--;
+            st->assign[j] = UNDECIDED;
+        }
+    }
+}
+
+/* ---- phase 1: seeds ------------------------------------------------------------------- */
+
+typedef struct seed {
+    size_t t;                    /* members */
+    size_t rank[4];
+    size_t point[4];
+    double basis[3][3];          /* orthonormal directions of the members' span */
+    size_t n_basis;
+    size_t level[PF_MAX_PARTS];  /* prefix length a point became dependent at; 0 = not yet */
+} seed;
+
+static double distance_to_span(const search *s, const seed *sd, size_t j)
+{
+    const double *o = s->shape->x[sd->point[0]], *x = s->shape->x[j];
+    double v[3] = {x[0] - o[0], x[1] - o[1], x[2] - o[2]};
+    for (size_t k = 0; k < sd->n_basis; k++) {
+        double p = v[0] * sd->basis[k][0] + v[1] * sd->basis[k][1] + v[2] * sd->basis[k][2];
+        for (size_t a = 0; a < 3; a++)
+            v[a] -= p * sd->basis[k][a];
+    }
+    return sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+}
+
+/* Floors for a state from the seed: dependent points rank below the member they became
+ * dependent at, the others below the last member. */
+static void seed_floors(const search *s, const seed *sd, state *st)
+{
+    for (size_t j = 0; j < s->m; j++) {
+        if (st->assign[j] != UNDECIDED)
+            continue;
+        size_t u = sd->level[j] ? sd->level[j] : sd->t;
+        st->has_floor[j] = u > 0;
+        st->floor_rank[j] = u > 0 ? sd->rank[u - 1] : 0;
+    }
+}
+
+static void add_member(const search *s, seed *sd, size_t rank, size_t j)
+{
+    sd->rank[sd->t] = rank;
+    sd->point[sd->t] = j;
+    sd->t++;
+    if (sd->t > 1) {
+        const double *o = s->shape->x[sd->point[0]], *x = s->shape->x[j];
+        double v[3] = {x[0] - o[0], x[1] - o[1], x[2] - o[2]};
+        for (size_t k = 0; k < sd->n_basis; k++) {
+            double p = v[0] * sd->basis[k][0] + v[1] * sd->basis[k][1] + v[2] * sd->basis[k][2];
+            for (size_t a = 0; a < 3; a++)
+                v[a] -= p * sd->basis[k][a];
+        }
+        double len = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+        for (size_t a = 0; a < 3; a++)
+            sd->basis[sd->n_basis][a] = v[a] / len;
+        sd->n_basis++;
+    }
+}
+
+/* ---- the first look at a complete seed ------------------------------------------------- */
+
+/* Inverse of a d x d matrix (d <= 3) by cofactors; false if singular. */
+static bool invert(size_t d, const double a[3][3], double out[3][3])
+{
+    if (d == 2) {
+        double det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
+        if (det == 0)
+            return false;
+        out[0][0] = a[1][1] / det;
+        out[0][1] = -a[0][1] / det;
+        out[1][0] = -a[1][0] / det;
+        out[1][1] = a[0][0] / det;
+        return true;
+    }
+    double c00 = a[1][1] * a[2][2] - a[1][2] * a[2][1], c01 = a[1][2] * a[2][0] - a[1][0] * a[2][2];
+    double c02 = a[1][0] * a[2][1] - a[1][1] * a[2][0];
+    double det = a[0][0] * c00 + a[0][1] * c01 + a[0][2] * c02;
+    if (det == 0)
+        return false;
+    out[0][0] = c00 / det;
+    out[1][0] = c01 / det;
+    out[2][0] = c02 / det;
+    out[0][1] = (a[0][2] * a[2][1] - a[0][1] * a[2][2]) / det;
+    out[1][1] = (a[0][0] * a[2][2] - a[0][2] * a[2][0]) / det;
+    out[2][1] = (a[0][1] * a[2][0] - a[0][0] * a[2][1]) / det;
+    out[0][2] = (a[0][1] * a[1][2] - a[0][2] * a[1][1]) / det;
+    out[1][2] = (a[0][2] * a[1][0] - a[0][0] * a[1][2]) / det;
+    out[2][2] = (a[0][0] * a[1][1] - a[0][1] * a[1][0]) / det;
+    return true;
+}
+
+static void tuple_fill(const pf_shape *sh, const size_t *points, pf__tuple *tp)
+{
+    size_t d = sh->dim;
+    memset(tp, 0, sizeof *tp);
+    uint32_t mask = 0;
+    for (size_t k = 0; k <= d; k++) {
+        if (mask & (1u << points[k]))
+            return; /* a point twice */
+        mask |= 1u << points[k];
+    }
+    const double *o = sh->x[points[0]];
+    double E[3][3] = {{0}};
+    for (size_t a = 0; a < d; a++)
+        for (size_t k = 0; k < d; k++)
+            E[a][k] = sh->x[points[k + 1]][a] - o[a];
+    const pf__subset *sub = &sh->subsets[mask];
+    if (!sub->ok || !invert(d, (const double(*)[3])E, tp->Einv))
+        return; /* ok stays false: the generic path decides */
+    tp->ok = true;
+    tp->lambda = sub->lambda;
+    for (size_t j = 0; j < sh->m; j++) {
+        double dx[3] = {0, 0, 0}, h = 0;
+        for (size_t a = 0; a < d; a++) {
+            tp->coef[j][a] = 0;
+            for (size_t k = 0; k < d; k++)
+                tp->coef[j][a] += tp->Einv[a][k] * (sh->x[j][k] - o[k]);
+            dx[a] = sh->x[j][a] - sub->xbar[a];
+        }
+        for (size_t a = 0; a < d; a++)
+            for (size_t b = 0; b < d; b++)
+                h += dx[a] * sub->Minv[a][b] * dx[b];
+        h = 1 / sub->W + (h > 0 ? h : 0);
+        tp->q[j] = (1 + sh->weight[j] * h) / sh->weight[j];
+    }
+    const double *oa = sh->x[sh->orient[0]];
+    for (size_t a = 0; a < d; a++)
+        for (size_t col = 0; col < 2; col++) {
+            double v = 0;
+            for (size_t k = 0; k < d; k++)
+                v += tp->Einv[a][k] * (sh->x[sh->orient[1 + col]][k] - oa[k]);
+            tp->G[a][col] = v;
+        }
+}
+
+enum pf_status pf__search_tables(pf_shape *shape)
+{
+    shape->subsets = NULL;
+    shape->tuples = NULL;
+    if (shape->m > PF__TUPLE_MAX_M)
+        return PF_OK;
+    size_t n_sub = (size_t)1 << shape->m, n_tup = 1;
+    for (size_t k = 0; k <= shape->dim; k++)
+        n_tup *= shape->m;
+    shape->subsets = pf__malloc(n_sub, sizeof *shape->subsets);
+    shape->tuples = pf__malloc(n_tup, sizeof *shape->tuples);
+    if (!shape->subsets || !shape->tuples) {
+        free(shape->subsets);
+        free(shape->tuples);
+        shape->subsets = NULL;
+        shape->tuples = NULL;
+        return PF_ERR_NOMEM;
+    }
+    for (size_t mask = 0; mask < n_sub; mask++)
+        subset_fill(shape, (uint32_t)mask, &shape->subsets[mask]);
+    for (size_t key = 0; key < n_tup; key++) {
+        size_t points[4], rest = key;
+        for (size_t k = shape->dim + 1; k-- > 0;) {
+            points[k] = rest % shape->m;
+            rest /= shape->m;
+        }
+        tuple_fill(shape, points, &shape->tuples[key]);
+    }
+    return PF_OK;
+}
+
+static const pf__tuple *tuple_of(const search *s, const size_t *points)
+{
+    if (!s->shape->tuples)
+        return NULL;
+    size_t key = 0;
+    for (size_t k = 0; k <= s->dim; k++)
+        key = key * s->m + points[k];
+    return &s->shape->tuples[key];
+}
+
+/* The best (lowest) rank above floor_rank point j may take within the disc; SIZE_MAX if none. */
+static size_t best_in_disc(const search *s, size_t j, bool has_floor, size_t floor_rank, double px,
+                           double py, double rho2)
+{
+    double rho = sqrt(rho2);
+    /* Cell coordinates; truncation equals floor wherever it matters (negatives clamp to 0). */
+    double fx0 = (px - rho - s->gx0) * s->inv_cell, fx1 = (px + rho - s->gx0) * s->inv_cell;
+    double fy0 = (py - rho - s->gy0) * s->inv_cell, fy1 = (py + rho - s->gy0) * s->inv_cell;
+    if (fx1 < 0 || fy1 < 0 || fx0 >= (double)s->gw || fy0 >= (double)s->gh)
+        return SIZE_MAX;
+    size_t x0 = fx0 < 0 ? 0 : (size_t)fx0, y0 = fy0 < 0 ? 0 : (size_t)fy0;
+    size_t x1 = fx1 >= (double)s->gw ? s->gw - 1 : (size_t)fx1;
+    size_t y1 = fy1 >= (double)s->gh ? s->gh - 1 : (size_t)fy1;
+    size_t best = SIZE_MAX;
+    int type = s->shape->type[j];
+    if ((double)(x1 - x0 + 1) * (double)(y1 - y0 + 1) * 2 >= (double)s->n) {
+        list l = compat_after(s, j, has_floor, floor_rank);
+        for (size_t k = 0; k < l.len; k++) {
+            const cand *c = &s->c[l.item[k]];
+            double dx = c->x - px, dy = c->y - py;
+            if (!s->used[l.item[k]] && dx * dx + dy * dy <= rho2)
+                return l.item[k];
+        }
+        return SIZE_MAX;
+    }
+    for (size_t gy = y0; gy <= y1; gy++)
+        for (size_t gx = x0; gx <= x1; gx++) {
+            size_t k = gy * s->gw + gx;
+            for (size_t q = s->cell_start[k]; q < s->cell_start[k + 1]; q++) {
+                size_t rank = s->cell_item[q];
+                if (rank >= best)
+                    break; /* items are in rank order */
+                if ((has_floor && rank <= floor_rank) || s->used[rank])
+                    continue;
+                const cand *c = &s->c[rank];
+                double dx = c->x - px, dy = c->y - py;
+                if (dx * dx + dy * dy <= rho2 && compatible(c->type, type))
+                    best = rank;
+            }
+        }
+    return best;
+}
+
+/* The last seed member's hypotheses: its model point j, with what does not depend on which
+ * candidate it is (the seed's map is L = Lfix + (z_r - z_1) Einv[d - 1], point q lands at
+ * P_q + (z_r - z_1) coef_q[d - 1]). */
+typedef struct hyp {
+    size_t j;
+    bool prepared;
+    const pf__tuple *tp;
+    double Lfix[2][3], Bfix[2][2];
+    size_t n_others;
+    size_t other[PF_MAX_PARTS];
+    double P[PF_MAX_PARTS][2];
+    double g_fixed[PF_MAX_PARTS]; /* caps of the others already dependent, else NAN */
+} hyp;
+
+/* The fixed parts of a hypothesis, when it is first needed. */
+static void prepare_hyp(search *s, const seed *sd, hyp *h)
+{
+    size_t d = s->dim;
+    h->prepared = true;
+    size_t points[4];
+    for (size_t k = 0; k < d; k++)
+        points[k] = sd->point[k];
+    points[d] = h->j;
+    h->tp = tuple_of(s, points);
+    const pf__tuple *tp = h->tp;
+    if (!tp || !tp->ok)
+        return;
+    const cand *z1 = &s->c[sd->rank[0]];
+    double Zf[2][3] = {{0}}; /* image edges of members 2..d */
+    for (size_t k = 0; k + 1 < d; k++) {
+        Zf[0][k] = s->c[sd->rank[k + 1]].x - z1->x;
+        Zf[1][k] = s->c[sd->rank[k + 1]].y - z1->y;
+    }
+    for (size_t row = 0; row < 2; row++) {
+        for (size_t a = 0; a < d; a++) {
+            double v = 0;
+            for (size_t k = 0; k + 1 < d; k++)
+                v += Zf[row][k] * tp->Einv[k][a];
+            h->Lfix[row][a] = v;
+        }
+        for (size_t col = 0; col < 2; col++) {
+            double v = 0;
+            for (size_t k = 0; k + 1 < d; k++)
+                v += Zf[row][k] * tp->G[k][col];
+            h->Bfix[row][col] = v;
+        }
+    }
+    for (size_t i = 0; i < h->n_others; i++) {
+        size_t q = h->other[i];
+        h->P[q][0] = z1->x;
+        h->P[q][1] = z1->y;
+        for (size_t k = 0; k + 1 < d; k++) {
+            h->P[q][0] += Zf[0][k] * tp->coef[q][k];
+            h->P[q][1] += Zf[1][k] * tp->coef[q][k];
+        }
+    }
+}
+
+/* Can the seed completed by candidate r as hypothesis h still lead to an assignment at least
+ * as good as the best? node()'s bounds at the seed, with its map interpolated from the tuple
+ * table and each point's disc looked up in turn, stopping as soon as the confidence bound
+ * falls short. g holds the others' caps and is spoilt. */
+static bool seed_may_win(search *s, const seed *sd, hyp *h, size_t r, double base,
+                         double ub, double *g)
+{
+    size_t d = s->dim;
+    double bound = bound_of(s), tol = tol_of(bound);
+    if (!isfinite(bound))
+        return true;
+    if (!h->prepared)
+        prepare_hyp(s, sd, h);
+    const pf__tuple *tp = h->tp;
+    if (!tp || !tp->ok)
+        return true;
+    s->fits++; /* the seed's interpolating map */
+    const cand *z1 = &s->c[sd->rank[0]], *zr = &s->c[r];
+    double dr0 = zr->x - z1->x, dr1 = zr->y - z1->y;
+    double L[2][3] = {{0}};
+    for (size_t a = 0; a < d; a++) {
+        L[0][a] = h->Lfix[0][a] + dr0 * tp->Einv[d - 1][a];
+        L[1][a] = h->Lfix[1][a] + dr1 * tp->Einv[d - 1][a];
+    }
+    double fro2, prod = pf__map_area(d, (const double(*)[3])L, &fro2);
+    double abar = 0.5 * sqrt(fro2 + 2 * prod) * (1 + 1e-12) + 1e-300;
+    double gamma = ub - bound + tol, lambda = tp->lambda;
+    if (!(lambda > 2 * gamma))
+        return true;
+    double kappa = (2 * gamma + sqrt(2 * gamma * lambda)) / (lambda - 2 * gamma);
+    double dmax = abar * kappa, smax = (abar + dmax) * (abar + dmax);
+    if (s->shape->orient_sign != 0) {
+        double B00 = h->Bfix[0][0] + dr0 * tp->G[d - 1][0], B01 = h->Bfix[0][1] + dr0 * tp->G[d - 1][1];
+        double B10 = h->Bfix[1][0] + dr1 * tp->G[d - 1][0], B11 = h->Bfix[1][1] + dr1 * tp->G[d - 1][1];
+        double det = B00 * B11 - B01 * B10;
+        int o = det > 0 ? 1 : det < 0 ? -1 : 0;
+        if (o != s->shape->orient_sign) {
+            double f2 = B00 * B00 + B01 * B01 + B10 * B10 + B11 * B11;
+            double sum = sqrt(f2 + 2 * fabs(det)), diff2 = f2 - 2 * fabs(det);
+            double big = 0.5 * (sum + (diff2 > 0 ? sqrt(diff2) : 0));
+            double margin = big > 0 ? fabs(det) / big : 0;
+            if (dmax * s->orient_norm * (1 + 1e-9) < margin)
+                return false;
+        }
+    }
+    double budget = 2 * gamma * smax * (1 + 1e-9);
+    for (size_t i = 0; i < h->n_others; i++) {
+        size_t q = h->other[i];
+        double px = h->P[q][0] + dr0 * tp->coef[q][d - 1];
+        double py = h->P[q][1] + dr1 * tp->coef[q][d - 1];
+        size_t u = sd->level[q];
+        size_t floor_rank = u > 0 ? sd->rank[u - 1] : r;
+        size_t best = best_in_disc(s, q, true, floor_rank, px, py, budget * tp->q[q]);
+        double gi = best == SIZE_MAX ? -INFINITY : s->beta * s->c[best].conf;
+        if (gi < g[i]) {
+            g[i] = gi;
+            ub = base + completion(g, h->n_others, s->kleft, s->mu);
+            if (ub < bound - tol)
+                return false;
+            /* Less slack: smaller discs for the points still to look up (the ones looked up
+             * already were looked up in larger ones, which only errs on the safe side). */
+            gamma = ub - bound + tol;
+            kappa = (2 * gamma + sqrt(2 * gamma * lambda)) / (lambda - 2 * gamma);
+            dmax = abar * kappa;
+            smax = (abar + dmax) * (abar + dmax);
+            budget = 2 * gamma * smax * (1 + 1e-9);
+        }
+    }
+    return true;
+}
+
+/* The seed's last member: every candidate ranked below the others, as every model point still
+ * independent of them. */
+static void last_level(search *s, state *st, seed *sd)
+{
+    size_t m = s->m, d = s->dim;
+    s->kleft = s->max_missing - st->n_missing;
+    hyp H[PF_MAX_PARTS];
+    size_t nh = 0;
+    for (size_t j = 0; j < m; j++) {
+        if (st->assign[j] != UNDECIDED || sd->level[j])
+            continue;
+        hyp *h = &H[nh++];
+        memset(h, 0, sizeof *h);
+        h->j = j;
+        for (size_t q = 0; q < m; q++) {
+            if (st->assign[q] != UNDECIDED || q == j)
+                continue;
+            h->other[h->n_others++] = q;
+            h->g_fixed[q] = sd->level[q]
+                                ? cap_of(s, compat_after(s, q, true, sd->rank[sd->level[q] - 1]))
+                                : NAN;
+        }
+    }
+    if (nh == 0)
+        return;
+    size_t start = sd->rank[d - 1] + 1;
+    double base_miss = -s->mu * (double)st->n_missing;
+    for (size_t r = start; r < s->n; r++) {
+        if (s->used[r])
+            continue;
+        double bound = bound_of(s), tol = tol_of(bound);
+        double base = s->beta * (st->conf + s->c[r].conf) + base_miss;
+        double ub_of[PF_MAX_PARTS], best_ub = -INFINITY;
+        double g_all[PF_MAX_PARTS][PF_MAX_PARTS], after[PF_MAX_PARTS];
+        /* Ranks below r are all free here (members rank above it). */
+        double next = r + 1 < s->n ? s->beta * s->c[r + 1].conf : -INFINITY;
+        for (size_t q = 0; q < m; q++)
+            if (st->assign[q] == UNDECIDED && !sd->level[q])
+                after[q] = s->untyped ? next : cap_of(s, compat_after(s, q, true, r));
+        for (size_t k = 0; k < nh; k++) {
+            hyp *h = &H[k];
+            double *g = g_all[k];
+            for (size_t i = 0; i < h->n_others; i++) {
+                size_t q = h->other[i];
+                g[i] = sd->level[q] ? h->g_fixed[q] : after[q];
+            }
+            ub_of[k] = base + completion(g, h->n_others, s->kleft, s->mu);
+            if (ub_of[k] > best_ub)
+                best_ub = ub_of[k];
+        }
+        if (best_ub < bound - tol)
+            break; /* candidates ranked lower only do worse */
+        for (size_t k = 0; k < nh; k++) {
+            hyp *h = &H[k];
+            size_t j = h->j;
+            if (ub_of[k] < bound_of(s) - tol_of(bound_of(s)) ||
+                !compatible(s->c[r].type, s->shape->type[j]))
+                continue;
+            if (!seed_may_win(s, sd, h, r, base, ub_of[k], g_all[k]))
+                continue;
+            seed saved = *sd;
+            add_member(s, sd, r, j);
+            for (size_t q = 0; q < m; q++)
+                if (st->assign[q] == UNDECIDED && q != j && !sd->level[q])
+                    sd->level[q] = sd->t; /* the full seed spans everything */
+            s->used[r] = 1;
+            st->assign[j] = (int)r;
+            st->conf += s->c[r].conf;
+            seed_floors(s, sd, st);
+            node(s, st, NULL, 0);
+            st->conf -= s->c[r].conf;
+            st->assign[j] = UNDECIDED;
+            s->used[r] = 0;
+            *sd = saved;
+            s->kleft = s->max_missing - st->n_missing;
+        }
+    }
+}
+
+static void seed_level(search *s, state *st, seed *sd)
+{
+    size_t m = s->m, d = s->dim, t = sd->t;
+    /* Close the seed here: every point still independent is missing. */
+    if (t >= 1) {
+        size_t independent = 0;
+        for (size_t j = 0; j < m; j++)
+            independent += st->assign[j] == UNDECIDED && !sd->level[j];
+        if (st->n_missing + independent <= s->max_missing) {
+            seed_floors(s, sd, st);
+            for (size_t j = 0; j < m; j++)
+                if (st->assign[j] == UNDECIDED && !sd->level[j])
+                    st->assign[j] = MISSING;
+            size_t saved = st->n_missing;
+            st->n_missing += independent;
+            node(s, st, NULL, 0);
+            st->n_missing = saved;
+            for (size_t j = 0; j < m; j++)
+                if (st->assign[j] == MISSING && !sd->level[j])
+                    st->assign[j] = UNDECIDED;
+        }
+    }
+    if (t == d) {
+        last_level(s, st, sd);
+        return;
+    }
+    /* Caps of the points already dependent are fixed for this level. */
+    double fixed_cap[PF_MAX_PARTS] = {0};
+    size_t indep[PF_MAX_PARTS], n_indep = 0;
+    for (size_t j = 0; j < m; j++) {
+        if (st->assign[j] != UNDECIDED)
+            continue;
+        if (sd->level[j])
+            fixed_cap[j] = cap_of(s, compat_after(s, j, true, sd->rank[sd->level[j] - 1]));
+        else
+            indep[n_indep++] = j;
+    }
+    size_t start = t == 0 ? 0 : sd->rank[t - 1] + 1;
+    for (size_t r = start; r < s->n; r++) {
+        if (s->used[r])
+            continue;
+        /* Caps of the independent points below r (members are above r: all unused here). */
+        double after[PF_MAX_PARTS] = {0};
+        for (size_t i = 0; i < n_indep; i++)
+            after[indep[i]] = cap_of(s, compat_after(s, indep[i], true, r));
+        double bound = bound_of(s), tol = tol_of(bound);
+        double best_ub = -INFINITY, ub_of[PF_MAX_PARTS];
+        for (size_t i = 0; i < n_indep; i++) {
+            size_t j = indep[i];
+            double g[PF_MAX_PARTS];
+            size_t ng = 0;
+            for (size_t q = 0; q < m; q++)
+                if (st->assign[q] == UNDECIDED && q != j)
+                    g[ng++] = sd->level[q] ? fixed_cap[q] : after[q];
+            double ub = s->beta * (st->conf + s->c[r].conf) - s->mu * (double)st->n_missing +
+                        completion(g, ng, s->max_missing - st->n_missing, s->mu);
+            ub_of[j] = ub;
+            if (ub > best_ub)
+                best_ub = ub;
+        }
+        if (best_ub < bound - tol)
+            break; /* candidates ranked lower only do worse */
+        for (size_t i = 0; i < n_indep; i++) {
+            size_t j = indep[i];
+            if (ub_of[j] < bound_of(s) - tol_of(bound_of(s)) ||
+                !compatible(s->c[r].type, s->shape->type[j]))
+                continue;
+            seed saved = *sd;
+            add_member(s, sd, r, j);
+            for (size_t q = 0; q < m; q++)
+                if (st->assign[q] == UNDECIDED && q != j && !sd->level[q] &&
+                    distance_to_span(s, sd, q) <= s->tau)
+                    sd->level[q] = sd->t;
+            s->used[r] = 1;
+            st->assign[j] = (int)r;
+            st->conf += s->c[r].conf;
+            seed_level(s, st, sd);
+            st->conf -= s->c[r].conf;
+            st->assign[j] = UNDECIDED;
+            s->used[r] = 0;
+            *sd = saved;
+        }
+    }
+}
+
+/* ---- setting up a round ----------------------------------------------------------------- */
+
+static int by_rank(const void *a, const void *b)
+{
+    const cand *x = a, *y = b;
+    if (x->conf != y->conf)
+        return x->conf > y->conf ? -1 : 1;
+    return x->index < y->index ? -1 : x->index > y->index;
+}
+
+static void build_grid(search *s)
+{
+    double x0 = INFINITY, x1 = -INFINITY, y0 = INFINITY, y1 = -INFINITY;
+    for (size_t r = 0; r < s->n; r++) {
+        x0 = fmin(x0, s->c[r].x);
+        x1 = fmax(x1, s->c[r].x);
+        y0 = fmin(y0, s->c[r].y);
+        y1 = fmax(y1, s->c[r].y);
+    }
+    double w = x1 - x0, h = y1 - y0, extent = fmax(w, h);
+    if (!(extent > 0))
+        extent = 1;
+    /* About one candidate a cell. */
+    size_t side = (size_t)ceil(sqrt((double)s->n));
+    if (side < 1)
+        side = 1;
+    s->cell = extent / (double)side * (1 + 1e-9);
+    s->inv_cell = 1 / s->cell;
+    s->gx0 = x0;
+    s->gy0 = y0;
+    s->gw = (size_t)floor(w / s->cell) + 1;
+    s->gh = (size_t)floor(h / s->cell) + 1;
+    size_t cells = s->gw * s->gh;
+    memset(s->cell_start, 0, (cells + 1) * sizeof *s->cell_start);
+    for (size_t r = 0; r < s->n; r++) {
+        size_t gx = (size_t)((s->c[r].x - x0) / s->cell), gy = (size_t)((s->c[r].y - y0) / s->cell);
+        if (gx >= s->gw)
+            gx = s->gw - 1;
+        if (gy >= s->gh)
+            gy = s->gh - 1;
+        s->cell_start[gy * s->gw + gx + 1]++;
+    }
+    for (size_t k = 0; k < cells; k++)
+        s->cell_start[k + 1] += s->cell_start[k];
+    size_t *fill = s->pool; /* free at this point */
+    memcpy(fill, s->cell_start, cells * sizeof *fill);
+    for (size_t r = 0; r < s->n; r++) {
+        size_t gx = (size_t)((s->c[r].x - x0) / s->cell), gy = (size_t)((s->c[r].y - y0) / s->cell);
+        if (gx >= s->gw)
+            gx = s->gw - 1;
+        if (gy >= s->gh)
+            gy = s->gh - 1;
+        s->cell_item[fill[gy * s->gw + gx]++] = r;
+    }
+}
+
+static void prepare_round(search *s)
+{
+    bool model_typed = false, cands_typed = false;
+    for (size_t j = 0; j < s->m; j++)
+        model_typed |= s->shape->type[j] >= 0;
+    for (size_t r = 0; r < s->n; r++)
+        cands_typed |= s->c[r].type >= 0;
+    s->untyped = !model_typed || !cands_typed;
+    for (size_t j = 0; j < s->m; j++) {
+        size_t k = 0;
+        for (size_t r = 0; r < s->n; r++)
+            if (compatible(s->c[r].type, s->shape->type[j]))
+                s->compat[j * s->n + k++] = r;
+        s->compat_len[j] = k;
+    }
+    memset(s->used, 0, s->n);
+    s->have_best = false;
+}
+
+void pf_search_params_default(pf_search_params *params)
+{
+    if (!params)
+        return;
+    params->max_missing = 3;
+    params->confidence_weight = 1;
+    params->threshold = 0;
+    params->exhaustive = 0;
+}
+
+double pf_search_count(size_t m, size_t n, size_t max_missing)
+{
+    double total = 0;
+    for (size_t k = 0; k <= max_missing && k <= m; k++) {
+        double choose = 1, perm = 1;
+        for (size_t i = 0; i < k; i++)
+            choose = choose * (double)(m - i) / (double)(i + 1);
+        size_t taken = m - k;
+        if (taken > n)
+            continue;
+        for (size_t i = 0; i < taken; i++)
+            perm *= (double)(n - i);
+        total += choose * perm;
+    }
+    return total;
+}
+
+/* Upper bounds on n so that the pool's (m + 1) m n ranks and the grid stay addressable. */
+#define MAX_CANDIDATES ((size_t)1 << 24)
+
+enum pf_status pf_search(const pf_shape *shape, const pf_candidate *candidates, size_t n,
+                         const pf_search_params *params, pf_detection *detections,
+                         size_t capacity, size_t *n_detections, pf_search_stats *stats)
+{
+    if (!shape || !params || !detections || !n_detections || (n > 0 && !candidates))
+        return PF_ERR_NULL;
+    if (capacity == 0 || n > MAX_CANDIDATES)
+        return PF_ERR_SIZE;
+    if (!(params->confidence_weight >= 0) || !isfinite(params->confidence_weight) ||
+        isnan(params->threshold) || params->threshold == INFINITY ||
+        (params->exhaustive != 0 && params->exhaustive != 1))
+        return PF_ERR_ARG;
+    for (size_t i = 0; i < n; i++)
+        if (!isfinite(candidates[i].x) || !isfinite(candidates[i].y) ||
+            !isfinite(candidates[i].confidence) || candidates[i].type < -1)
+            return PF_ERR_ARG;
+
+    search s;
+    memset(&s, 0, sizeof s);
+    s.shape = shape;
+    s.dim = shape->dim;
+    s.m = shape->m;
+    s.max_missing = params->max_missing < s.m ? params->max_missing : s.m;
+    s.beta = params->confidence_weight;
+    s.mu = shape->missing_penalty;
+    s.offset = s.mu * ((double)s.m - (double)s.dim - 1);
+    s.threshold = params->threshold;
+    double rms = 0, cen[3] = {0, 0, 0};
+    for (size_t j = 0; j < s.m; j++)
+        for (size_t a = 0; a < 3; a++)
+            cen[a] += shape->x[j][a] / (double)s.m;
+    for (size_t j = 0; j < s.m; j++)
+        for (size_t a = 0; a < 3; a++)
+            rms += (shape->x[j][a] - cen[a]) * (shape->x[j][a] - cen[a]) / (double)s.m;
+    s.tau = TAU * sqrt(rms);
+    {
+        /* |E|_2 of the orientation triangle's edges (2 columns of dim rows). */
+        const double *a = shape->x[shape->orient[0]], *b = shape->x[shape->orient[1]],
+                     *c = shape->x[shape->orient[2]];
+        double g00 = 0, g01 = 0, g11 = 0;
+        for (size_t k = 0; k < 3; k++) {
+            double u = b[k] - a[k], v = c[k] - a[k];
+            g00 += u * u;
+            g01 += u * v;
+            g11 += v * v;
+        }
+        double mid = 0.5 * (g00 + g11), half = 0.5 * (g00 - g11);
+        s.orient_norm = sqrt(mid + hypot(half, g01));
+    }
+
+    size_t cap_n = n > 0 ? n : 1, pool_len, cells = 0;
+    if (!pf__mul3_size(s.m + 1, s.m, cap_n, &pool_len))
+        return PF_ERR_SIZE;
+    size_t side = (size_t)ceil(sqrt((double)cap_n));
+    cells = (side + 2) * (side + 2);
+    enum pf_status status = PF_ERR_NOMEM;
+    s.c = pf__malloc(cap_n, sizeof *s.c);
+    s.used = pf__calloc(cap_n, 1);
+    s.compat = pf__malloc(s.m * cap_n, sizeof *s.compat);
+    s.compat_len = pf__calloc(s.m, sizeof *s.compat_len);
+    s.pool = pf__malloc(pool_len > cells ? pool_len : cells, sizeof *s.pool);
+    s.cell_start = pf__malloc(cells + 1, sizeof *s.cell_start);
+    s.cell_item = pf__malloc(cap_n, sizeof *s.cell_item);
+    if (!shape->subsets) {
+        s.cache = pf__malloc(CACHE_SIZE, sizeof *s.cache);
+        s.cache_used = pf__calloc(CACHE_SIZE, 1);
+    }
+    unsigned char *taken = pf__calloc(cap_n, 1);
+    if (!s.c || !s.used || !s.compat || !s.compat_len || !s.pool || !s.cell_start ||
+        !s.cell_item || (!shape->subsets && (!s.cache || !s.cache_used)) || !taken)
+        goto done;
+    size_t found = 0;
+    double fits = 0, leaves = 0;
+    while (found < capacity) {
+        s.n = 0;
+        for (size_t i = 0; i < n; i++)
+            if (!taken[i])
+                s.c[s.n++] = (cand){candidates[i].x, candidates[i].y, candidates[i].confidence,
+                                    candidates[i].type, i};
+        qsort(s.c, s.n, sizeof *s.c, by_rank);
+        prepare_round(&s);
+        s.fits = s.leaves = 0;
+        if (s.n > 0) {
+            state st;
+            memset(&st, 0, sizeof st);
+            for (size_t j = 0; j < s.m; j++)
+                st.assign[j] = UNDECIDED;
+            s.floor_F = s.threshold;
+            if (params->exhaustive) {
+                brute(&s, st.assign, 0, 0);
+            } else {
+                /* Iterative deepening on F: passes that look only at F >= top - 1, top - 2,
+                 * top - 4, ... (top: every point on its most confident candidate with no
+                 * residual, which nothing beats) down to the threshold. A pass with a floor near
+                 * the optimum prunes nearly as well as knowing it; the first pass that finds
+                 * anything has explored every assignment above its floor, so it has the
+                 * optimum. */
+                build_grid(&s);
+                double top = s.offset;
+                for (size_t j = 0; j < s.m && j < s.n; j++)
+                    top += s.beta * s.c[j].conf;
+                double step = 1, below = 0;
+                for (int pass = 0; !s.have_best; pass++) {
+                    below += step;
+                    if (pass >= 4)
+                        step *= 1.5; /* cheap passes first, then faster, to any depth */
+                    double floor_F = top - below;
+                    bool last = !(floor_F > s.threshold) || pass >= 200;
+                    s.floor_F = last ? s.threshold : floor_F;
+                    seed sd;
+                    memset(&sd, 0, sizeof sd);
+                    seed_level(&s, &st, &sd);
+                    if (last)
+                        break;
+                }
+            }
+        }
+        fits += s.fits;
+        leaves += s.leaves;
+        if (!s.have_best)
+            break;
+        pf_detection *det = &detections[found++];
+        memset(det, 0, sizeof *det);
+        det->objective = s.best_F;
+        det->confidence = s.best_conf;
+        {
+            double z[PF_MAX_PARTS][2];
+            unsigned char obs[PF_MAX_PARTS];
+            for (size_t j = 0; j < s.m; j++) {
+                obs[j] = s.best_assign[j] >= 0;
+                z[j][0] = obs[j] ? s.c[s.best_assign[j]].x : 0;
+                z[j][1] = obs[j] ? s.c[s.best_assign[j]].y : 0;
+            }
+            pf__shape_fit(shape, (const double(*)[2])z, obs, &det->fit); /* scored before */
+        }
+        const pf_affine_result *a = &det->fit.affine;
+        for (size_t j = 0; j < s.m; j++) {
+            det->candidate[j] = s.best[j];
+            if (s.best[j] >= 0) {
+                det->points[j][0] = candidates[s.best[j]].x;
+                det->points[j][1] = candidates[s.best[j]].y;
+                taken[s.best[j]] = 1;
+            } else {
+                for (size_t row = 0; row < 2; row++) {
+                    double v = a->map[row][s.dim];
+                    for (size_t k = 0; k < s.dim; k++)
+                        v += a->map[row][k] * shape->x[j][k];
+                    det->points[j][row] = v;
+                }
+            }
+        }
+        for (size_t j = s.m; j < PF_MAX_PARTS; j++)
+            det->candidate[j] = -1;
+    }
+    *n_detections = found;
+    if (stats) {
+        stats->fits = fits;
+        stats->assignments = leaves;
+    }
+    status = PF_OK;
+done:
+    free(s.c);
+    free(s.used);
+    free(s.compat);
+    free(s.compat_len);
+    free(s.pool);
+    free(s.cell_start);
+    free(s.cell_item);
+    free(s.cache);
+    free(s.cache_used);
+    free(taken);
+    return status;
+}

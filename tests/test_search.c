@@ -1,0 +1,423 @@
+/* The correspondence search: the branch and bound against the brute force (the definition) on
+ * random instances, invariance, part types, several objects, the count formula, bad input. */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <cmocka.h>
+#include <math.h>
+#include <stdbool.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "partfit.h"
+
+#ifndef M_PI
+#define M_PI 3.14159265358979323846
+#endif
+
+static uint64_t rng_state = 0xda3e39cb94b95bdbull;
+static double urand(void) /* splitmix64 */
+{
+    uint64_t z = (rng_state += 0x9e3779b97f4a7c15ull);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+    return (double)((z ^ (z >> 31)) >> 11) / 9007199254740992.0;
+}
+static double nrand(void)
+{
+    double u = urand() + 1e-300, v = urand();
+    return sqrt(-2 * log(u)) * cos(2 * M_PI * v);
+}
+
+/* A cube's corners under a random affine map (2D) or camera (3D), some missing, with noise,
+ * candidates of higher confidence than the clutter around them (mostly), shuffled. Returns
+ * the count; truth[k] is the model point of candidate k, -1 for clutter. */
+static double clutter_mean = 0; /* clutter confidence N(clutter_mean, 0.7) */
+
+static size_t instance(const pf_shape_desc *d, size_t n, int missing, double noise,
+                       pf_candidate *c, int *truth, bool typed)
+{
+    double A[2][4] = {{0}}, s = 30 + 80 * urand(), t = 2 * M_PI * urand();
+    A[0][0] = s * cos(t);
+    A[0][1] = -s * sin(t) * (0.7 + 0.6 * urand());
+    A[1][0] = s * sin(t);
+    A[1][1] = s * cos(t);
+    if (d->dim == 3) {
+        A[0][2] = 0.4 * s * nrand();
+        A[1][2] = 0.4 * s * nrand();
+    }
+    A[0][d->dim] = 320 + 60 * nrand();
+    A[1][d->dim] = 240 + 60 * nrand();
+    bool gone[PF_MAX_PARTS] = {false};
+    for (int k = 0; k < missing;) {
+        int j = (int)(urand() * (double)d->n_points);
+        if (!gone[j]) {
+            gone[j] = true;
+            k++;
+        }
+    }
+    size_t k = 0;
+    for (size_t j = 0; j < d->n_points && k < n; j++) {
+        if (gone[j])
+            continue;
+        double p[2];
+        for (int r = 0; r < 2; r++) {
+            p[r] = A[r][d->dim] + noise * s * nrand();
+            for (size_t a = 0; a < d->dim; a++)
+                p[r] += A[r][a] * d->points[j][a];
+        }
+        c[k] = (pf_candidate){p[0], p[1], 1 + 0.5 * nrand(), typed ? d->type[j] : -1};
+        truth[k++] = (int)j;
+    }
+    while (k < n) {
+        c[k] = (pf_candidate){640 * urand(), 480 * urand(), clutter_mean + 0.7 * nrand(),
+                              typed ? (int)(urand() * 4) - 1 : -1};
+        truth[k++] = -1;
+    }
+    for (size_t i = n; i-- > 1;) {
+        size_t j = (size_t)(urand() * (double)(i + 1));
+        pf_candidate tc = c[i];
+        c[i] = c[j];
+        c[j] = tc;
+        int tt = truth[i];
+        truth[i] = truth[j];
+        truth[j] = tt;
+    }
+    return n;
+}
+
+static bool same_assignment(const pf_detection *a, const pf_detection *b, size_t m)
+{
+    for (size_t j = 0; j < m; j++)
+        if (a->candidate[j] != b->candidate[j])
+            return false;
+    return true;
+}
+
+/* Fast against brute force on many instances (1000 in all, with the part types' test): the
+ * same detections, to 1e-9, the same assignment unless two are tied. */
+static void compare(size_t dim, int instances, size_t max_n, bool typed)
+{
+    pf_shape *shape;
+    assert_int_equal(pf_shape_cube(dim, &shape), PF_OK);
+    pf_shape_desc d;
+    pf_shape_describe(shape, &d);
+    pf_search_params p;
+    pf_search_params_default(&p);
+    int ties = 0, found = 0, truth_found = 0;
+    for (int t = 0; t < instances; t++) {
+        size_t n = 4 + (size_t)(urand() * (double)(max_n - 3)); /* 4..max_n */
+        pf_candidate c[16];
+        int truth[16];
+        instance(&d, n, (int)(urand() * 4), 0.01 + 0.03 * urand(), c, truth, typed);
+        p.threshold = t % 4 == 3 ? 5 + 20 * urand() : -INFINITY;
+        p.max_missing = t % 7 == 6 ? 2 : 3;
+        pf_detection brute[2], fast[2];
+        size_t nb, nf;
+        pf_search_stats sb, sf;
+        p.exhaustive = 1;
+        assert_int_equal(pf_search(shape, c, n, &p, brute, 2, &nb, &sb), PF_OK);
+        p.exhaustive = 0;
+        assert_int_equal(pf_search(shape, c, n, &p, fast, 2, &nf, &sf), PF_OK);
+        assert_int_equal(nb, nf);
+        assert_true(sf.fits >= sf.assignments);
+        for (size_t k = 0; k < nb; k++) {
+            assert_true(fabs(brute[k].objective - fast[k].objective) <=
+                        1e-9 * (1 + fabs(brute[k].objective)));
+            assert_true(brute[k].objective >= p.threshold);
+            if (!same_assignment(&brute[k], &fast[k], 7)) {
+                assert_true(brute[k].objective == fast[k].objective);
+                ties++;
+                break; /* what follows a tie may differ too */
+            }
+            /* The reported fit is of the reported assignment. */
+            assert_true(fabs(fast[k].objective - (fast[k].confidence + fast[k].fit.score)) <=
+                        1e-9 * (1 + fabs(fast[k].objective)));
+            size_t missing = 0;
+            for (int j = 0; j < 7; j++) {
+                ptrdiff_t ci = fast[k].candidate[j];
+                missing += ci < 0;
+                if (ci >= 0 && typed)
+                    assert_true(c[ci].type < 0 || c[ci].type == d.type[j]);
+            }
+            assert_true(missing <= p.max_missing);
+        }
+        found += nb > 0;
+        if (nb > 0) { /* all of the object's corners, read any way round */
+            bool all = true;
+            for (int j = 0; j < 7; j++)
+                if (fast[0].candidate[j] >= 0 && truth[fast[0].candidate[j]] < 0)
+                    all = false;
+            truth_found += all;
+        }
+    }
+    print_message("      dim %zu%s: %d instances, %d with a detection, %d of them the true "
+                  "object, %d tied\n",
+                  dim, typed ? " typed" : "", instances, found, truth_found, ties);
+    pf_shape_free(shape);
+}
+
+static void test_fast_equals_brute_2d(void **state)
+{
+    (void)state;
+    compare(2, 600, 9, false);
+}
+
+static void test_fast_equals_brute_3d(void **state)
+{
+    (void)state;
+    compare(3, 250, 8, false);
+}
+
+static void test_part_types(void **state)
+{
+    (void)state;
+    compare(2, 150, 9, true);
+}
+
+/* The same object after moving all the candidates by a similarity. */
+static void test_invariance(void **state)
+{
+    (void)state;
+    for (size_t dim = 2; dim <= 3; dim++) {
+        pf_shape *shape;
+        assert_int_equal(pf_shape_cube(dim, &shape), PF_OK);
+        pf_shape_desc d;
+        pf_shape_describe(shape, &d);
+        pf_search_params p;
+        pf_search_params_default(&p);
+        int ties = 0;
+        clutter_mean = -0.5;
+        for (int t = 0; t < 50; t++) {
+            pf_candidate c[40], moved[40];
+            int truth[40];
+            size_t n = 10 + (size_t)(urand() * 20);
+            instance(&d, n, t % 2, 0.02, c, truth, false);
+            double a = 2 * M_PI * urand(), k = 0.2 + 4 * urand(), tx = 1e3 * nrand(), ty = 1e3 * nrand();
+            for (size_t i = 0; i < n; i++) {
+                moved[i] = c[i];
+                moved[i].x = k * (cos(a) * c[i].x - sin(a) * c[i].y) + tx;
+                moved[i].y = k * (sin(a) * c[i].x + cos(a) * c[i].y) + ty;
+            }
+            pf_detection d1, d2;
+            size_t n1, n2;
+            assert_int_equal(pf_search(shape, c, n, &p, &d1, 1, &n1, NULL), PF_OK);
+            assert_int_equal(pf_search(shape, moved, n, &p, &d2, 1, &n2, NULL), PF_OK);
+            assert_int_equal(n1, n2);
+            if (n1 == 0)
+                continue;
+            assert_true(fabs(d1.objective - d2.objective) <= 1e-8 * (1 + fabs(d1.objective)));
+            /* The ideal cubes are symmetric (a turn by a third, for the 2D view also by a
+             * sixth, is an affine map of the model), so assignments of the same object tie
+             * exactly but for rounding, which moving the points changes: the same candidates,
+             * maybe read another way round. */
+            if (!same_assignment(&d1, &d2, 7)) {
+                ties++;
+                for (int j = 0; j < 7; j++) {
+                    bool in = false;
+                    for (int i = 0; i < 7; i++)
+                        in |= d1.candidate[j] == d2.candidate[i];
+                    assert_true(in);
+                }
+            }
+        }
+        print_message("      dim %zu: %d of 50 read another way round\n", dim, ties);
+        clutter_mean = 0;
+        pf_shape_free(shape);
+    }
+}
+
+/* Two cubes: both found, sharing no candidate, best first; the same by brute force. */
+static void test_two_objects(void **state)
+{
+    (void)state;
+    pf_shape *shape;
+    assert_int_equal(pf_shape_cube(2, &shape), PF_OK);
+    pf_shape_desc d;
+    pf_shape_describe(shape, &d);
+    pf_search_params p;
+    pf_search_params_default(&p);
+    p.threshold = 20;
+    for (int t = 0; t < 20; t++) {
+        pf_candidate c[9];
+        int truth[9];
+        /* Two cubes of 7 corners, far apart, no clutter. */
+        instance(&d, 7, 0, 0.01, c, truth, false);
+        pf_candidate c2[7];
+        int t2[7];
+        instance(&d, 7, 0, 0.01, c2, t2, false);
+        for (int i = 0; i < 7; i++)
+            c2[i].x += 2000;
+        pf_candidate all[14];
+        memcpy(all, c, sizeof c[0] * 7);
+        memcpy(all + 7, c2, sizeof c2);
+        pf_detection det[3];
+        size_t nd;
+        assert_int_equal(pf_search(shape, all, 14, &p, det, 3, &nd, NULL), PF_OK);
+        assert_int_equal(nd, 2);
+        assert_true(det[0].objective >= det[1].objective);
+        for (int j = 0; j < 7; j++)
+            for (int k = 0; k < 7; k++)
+                assert_true(det[0].candidate[j] != det[1].candidate[k] ||
+                            det[0].candidate[j] < 0);
+        bool first_left = det[0].candidate[0] < 7;
+        for (int j = 0; j < 7; j++) {
+            if (det[0].candidate[j] >= 0)
+                assert_true((det[0].candidate[j] < 7) == first_left);
+            if (det[1].candidate[j] >= 0)
+                assert_true((det[1].candidate[j] < 7) != first_left);
+        }
+        /* The capacity bounds the detections. */
+        assert_int_equal(pf_search(shape, all, 14, &p, det, 1, &nd, NULL), PF_OK);
+        assert_int_equal(nd, 1);
+    }
+    pf_shape_free(shape);
+}
+
+static void test_deterministic(void **state)
+{
+    (void)state;
+    pf_shape *shape;
+    assert_int_equal(pf_shape_cube(2, &shape), PF_OK);
+    pf_shape_desc d;
+    pf_shape_describe(shape, &d);
+    pf_search_params p;
+    pf_search_params_default(&p);
+    pf_candidate c[30];
+    int truth[30];
+    instance(&d, 30, 1, 0.02, c, truth, false);
+    pf_detection a[2], b[2];
+    size_t na, nb;
+    pf_search_stats sa, sb;
+    assert_int_equal(pf_search(shape, c, 30, &p, a, 2, &na, &sa), PF_OK);
+    assert_int_equal(pf_search(shape, c, 30, &p, b, 2, &nb, &sb), PF_OK);
+    assert_int_equal(na, nb);
+    assert_memory_equal(a, b, na * sizeof a[0]);
+    assert_true(sa.fits == sb.fits && sa.assignments == sb.assignments);
+    assert_true(sa.fits >= sa.assignments);
+    /* Exact ties (a symmetric configuration) go to the smallest assignment vector. */
+    pf_candidate sym[7];
+    double z[7][2] = {{0, 0}};
+    for (int k = 0; k < 6; k++) {
+        z[1 + k][0] = 50 * cos(M_PI / 6 - k * M_PI / 3);
+        z[1 + k][1] = 50 * sin(M_PI / 6 - k * M_PI / 3);
+    }
+    for (int i = 0; i < 7; i++)
+        sym[i] = (pf_candidate){z[i][0], z[i][1], 1, -1};
+    p.exhaustive = 1;
+    assert_int_equal(pf_search(shape, sym, 7, &p, a, 1, &na, NULL), PF_OK);
+    p.exhaustive = 0;
+    assert_int_equal(pf_search(shape, sym, 7, &p, b, 1, &nb, NULL), PF_OK);
+    assert_int_equal(na, 1);
+    assert_true(fabs(a[0].objective - b[0].objective) < 1e-9 * fabs(a[0].objective));
+    assert_int_equal(a[0].candidate[0], 0);
+    pf_shape_free(shape);
+}
+
+static void test_count(void **state)
+{
+    (void)state;
+    /* The paper's: 50 candidates, 7 corners, up to 3 missing. */
+    double paper = 0;
+    for (int k = 0; k <= 3; k++) {
+        double choose = 1, perm = 1;
+        for (int i = 0; i < k; i++)
+            choose = choose * (7 - i) / (i + 1);
+        for (int i = 0; i < 7 - k; i++)
+            perm *= 50 - i;
+        paper += choose * perm;
+    }
+    assert_true(fabs(pf_search_count(7, 50, 3) - paper) < 1e-9 * paper);
+    assert_true(pf_search_count(7, 50, 3) > 5.8e11 && pf_search_count(7, 50, 3) < 6.0e11);
+    /* Small cases by hand: 2 points, 3 candidates, 1 missing: 3*2 + 2*3 = 12. */
+    assert_true(pf_search_count(2, 3, 1) == 12);
+    assert_true(pf_search_count(3, 2, 0) == 0);
+    assert_true(pf_search_count(3, 2, 1) == 6);
+    /* The brute force scores exactly that many on an instance where every one is valid
+     * enough to be fitted (it counts what it tries). */
+    pf_shape *shape;
+    assert_int_equal(pf_shape_cube(2, &shape), PF_OK);
+    pf_candidate c[6];
+    for (int i = 0; i < 6; i++)
+        c[i] = (pf_candidate){100 * urand(), 100 * urand(), urand(), -1};
+    pf_search_params p;
+    pf_search_params_default(&p);
+    p.exhaustive = 1;
+    p.threshold = -INFINITY;
+    pf_detection det;
+    size_t nd;
+    pf_search_stats st;
+    assert_int_equal(pf_search(shape, c, 6, &p, &det, 1, &nd, &st), PF_OK);
+    assert_true(st.assignments == pf_search_count(7, 6, 3));
+    pf_shape_free(shape);
+}
+
+static void test_bad_input(void **state)
+{
+    (void)state;
+    pf_shape *shape;
+    assert_int_equal(pf_shape_cube(2, &shape), PF_OK);
+    pf_candidate c[8];
+    for (int i = 0; i < 8; i++)
+        c[i] = (pf_candidate){100 * urand(), 100 * urand(), urand(), -1};
+    pf_search_params p;
+    pf_search_params_default(&p);
+    pf_detection det[2];
+    size_t nd = 77;
+    assert_int_equal(pf_search(NULL, c, 8, &p, det, 2, &nd, NULL), PF_ERR_NULL);
+    assert_int_equal(pf_search(shape, NULL, 8, &p, det, 2, &nd, NULL), PF_ERR_NULL);
+    assert_int_equal(pf_search(shape, c, 8, NULL, det, 2, &nd, NULL), PF_ERR_NULL);
+    assert_int_equal(pf_search(shape, c, 8, &p, NULL, 2, &nd, NULL), PF_ERR_NULL);
+    assert_int_equal(pf_search(shape, c, 8, &p, det, 2, NULL, NULL), PF_ERR_NULL);
+    assert_int_equal(pf_search(shape, c, 8, &p, det, 0, &nd, NULL), PF_ERR_SIZE);
+    assert_int_equal(pf_search(shape, c, (size_t)-1, &p, det, 2, &nd, NULL), PF_ERR_SIZE);
+    assert_int_equal(nd, 77);
+    pf_search_params q = p;
+    q.confidence_weight = -1;
+    assert_int_equal(pf_search(shape, c, 8, &q, det, 2, &nd, NULL), PF_ERR_ARG);
+    q.confidence_weight = NAN;
+    assert_int_equal(pf_search(shape, c, 8, &q, det, 2, &nd, NULL), PF_ERR_ARG);
+    q = p;
+    q.threshold = NAN;
+    assert_int_equal(pf_search(shape, c, 8, &q, det, 2, &nd, NULL), PF_ERR_ARG);
+    q.threshold = INFINITY;
+    assert_int_equal(pf_search(shape, c, 8, &q, det, 2, &nd, NULL), PF_ERR_ARG);
+    q = p;
+    q.exhaustive = 2;
+    assert_int_equal(pf_search(shape, c, 8, &q, det, 2, &nd, NULL), PF_ERR_ARG);
+    c[3].x = NAN;
+    assert_int_equal(pf_search(shape, c, 8, &p, det, 2, &nd, NULL), PF_ERR_ARG);
+    c[3].x = 5;
+    c[4].confidence = INFINITY;
+    assert_int_equal(pf_search(shape, c, 8, &p, det, 2, &nd, NULL), PF_ERR_ARG);
+    c[4].confidence = 0;
+    c[5].type = -2;
+    assert_int_equal(pf_search(shape, c, 8, &p, det, 2, &nd, NULL), PF_ERR_ARG);
+    assert_int_equal(nd, 77);
+    c[5].type = -1;
+    /* Nothing to find: no candidates, too few, or all in one spot. */
+    assert_int_equal(pf_search(shape, c, 0, &p, det, 2, &nd, NULL), PF_OK);
+    assert_int_equal(nd, 0);
+    assert_int_equal(pf_search(shape, NULL, 0, &p, det, 2, &nd, NULL), PF_OK);
+    assert_int_equal(nd, 0);
+    assert_int_equal(pf_search(shape, c, 3, &p, det, 2, &nd, NULL), PF_OK);
+    assert_int_equal(nd, 0);
+    for (int i = 0; i < 8; i++)
+        c[i].x = c[i].y = 10;
+    p.threshold = -INFINITY;
+    assert_int_equal(pf_search(shape, c, 8, &p, det, 2, &nd, NULL), PF_OK);
+    assert_int_equal(nd, 0);
+    pf_shape_free(shape);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_fast_equals_brute_2d), cmocka_unit_test(test_fast_equals_brute_3d),
+        cmocka_unit_test(test_part_types),           cmocka_unit_test(test_invariance),
+        cmocka_unit_test(test_two_objects),          cmocka_unit_test(test_deterministic),
+        cmocka_unit_test(test_count),                cmocka_unit_test(test_bad_input),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
