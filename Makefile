@@ -238,6 +238,25 @@ demo:
 	  --heatmap $(DEMO)/blox_heatmap.png $(DEMO)/blox.jpg | tee $(DEMO)/blox.json
 	@echo "demo: overlays, heatmaps and JSON in $(DEMO)/"
 
+# ---- the default models (minutes; not part of make test) ------------------------------------
+
+# The corner SVM: libsvm on the real photos 1-20 and 150 synthetic scenes (seeds 1000-1149),
+# cubes scaled to 80 px; then reduced sets of 300 vectors (the model) and 30 (its cascade
+# prefilter). The shape models are learnt by EM (see the README, "Shape models").
+MODEL_WORK := $(BUILD)/models
+corner-models: $(TOOL)
+	@mkdir -p $(MODEL_WORK)
+	$(TOOL) train-corners --data $(REAL_DATA):1-20 --synth 150 --rounds 0 --C 10 --gamma 5 \
+	  --max-examples 3000 --out $(MODEL_WORK)/corner-full.model
+	$(TOOL) reduce-svm --model $(MODEL_WORK)/corner-full.model --vectors 300 --out models/corner.model
+	$(TOOL) reduce-svm --model $(MODEL_WORK)/corner-full.model --vectors 30 --out models/corner-prefilter.model
+
+bundle: $(TOOL)
+	$(TOOL) bundle --corner-svm models/corner.model --prefilter models/corner-prefilter.model \
+	  --prefilter-threshold -0.5 --shape models/cube3d.shape --out models/cube.pfd
+
+.PHONY: corner-models bundle
+
 # ---- evaluation (a benchmark, not a test) --------------------------------------------------
 
 # The real photos live beside the repository in the development setup; eval skips them if absent.

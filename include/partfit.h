@@ -475,19 +475,20 @@ PF_API enum pf_status pf_annotations_save_imglab(const pf_annotations *annotatio
  * Full heatmap: the model at every pixel (or every step-th pixel), in fast mode (float32) or
  * exact mode (libsvm's bits, slow: it is for checking).
  *
- * Cascade (the shortcut): a linear prefilter model (libsvm format, linear kernel, trained on
- * the same descriptors) scores every pixel for 277 multiply-adds; only pixels whose linear
- * margin exceeds prefilter_threshold get the full model. The rest are set to the lowest margin
- * the image got from the full model (never above any evaluated pixel), so a picture of the
- * heatmap stays readable and no candidate comes from them. The trainer chooses the threshold
- * so that the prefilter passes nearly every true part; `make bench` measures how many of the
- * full heatmap's top-K candidates the cascade keeps.
+ * Cascade (the shortcut): a cheap prefilter model on the same descriptors scores every pixel
+ * first - a linear model (one dot product a pixel) or a small RBF model such as a reduced-set
+ * approximation of the full one (partfit reduce-svm: a few dozen vectors instead of
+ * thousands); only pixels whose prefilter margin exceeds prefilter_threshold get the full
+ * model. The rest are set to the lowest margin the image got from the full model (never above
+ * any evaluated pixel), so a picture of the heatmap stays readable and no candidate comes from
+ * them. `make bench` measures how many of the full heatmap's top-K candidates the cascade
+ * keeps.
  */
 typedef struct pf_heatmap_params {
     int part_label;                 /* the model's label meaning "part"; default 1 */
     int exact;                      /* 1: exact-mode SVM; default 0 (fast mode) */
     size_t step;                    /* 1 (default): every pixel; k: every k-th in x and y */
-    const pf_svm_model *prefilter;  /* optional linear model for the cascade; default NULL */
+    const pf_svm_model *prefilter;  /* optional two-class model for the cascade; default NULL */
     double prefilter_threshold;     /* pixels at or below it skip the full model; default 0 */
 } pf_heatmap_params;
 
@@ -503,7 +504,8 @@ typedef struct pf_heatmap_stats {
 /* The heatmap of an intensity image into *out: ceil(width / step) x ceil(height / step),
  * pixel (i, j) the margin at (i step, j step). stats may be NULL. PF_ERR_MISMATCH when the model
  * is not a two-class model with part_label among its labels, or expects more features than the
- * bank makes; PF_ERR_UNSUPPORTED when the prefilter is not a linear two-class model. */
+ * bank makes; PF_ERR_UNSUPPORTED when the prefilter is not a two-class model with part_label
+ * that fast mode can run (or a linear one). */
 PF_API enum pf_status pf_heatmap(const pf_features *features, const pf_svm_model *model,
                                  const pf_image *intensity, const pf_heatmap_params *params,
                                  pf_image **out, pf_heatmap_stats *stats);
@@ -520,6 +522,8 @@ typedef struct pf_candidate_params {
     double min_distance;    /* in heatmap pixels; default 3 */
     int subpixel;           /* default 1 */
     double scale;           /* default 1 */
+    size_t border;          /* peaks this close to the edge (heatmap pixels) are skipped;
+                               default 0 */
 } pf_candidate_params;
 
 PF_API void pf_candidate_params_default(pf_candidate_params *params);
@@ -921,6 +925,122 @@ PF_API enum pf_status pf_search(const pf_shape *shape, const pf_candidate *candi
 /* The assignments of m model points to n candidates with at most max_missing missing, by the
  * formula sum_{k=0..max_missing} C(m, k) P(n, m - k): what trying them all costs. */
 PF_API double pf_search_count(size_t m, size_t n, size_t max_missing);
+
+/* ---- the detector ------------------------------------------------------------------------ */
+
+/*
+ * Pixels to objects in one call. A detector bundle holds what detection needs: the feature
+ * parameters, the corner SVM and its linear prefilter (libsvm's format), the size cubes were
+ * trained at, and one or more shape models (each has a name, e.g. "cube"). It is read-only
+ * once made: any number of threads may call pf_detect() with one detector at once.
+ *
+ * What pf_detect() does: the image's intensity; a pyramid of levels, each scaled so that
+ * objects of a size between min_size and max_size (fractions of the image's shorter side) come
+ * out at about the training size (images are enlarged at most 4 times); on each level the corner heatmap (the prefilter cascade unless
+ * options.cascade is 0) and its strongest candidates; the exact correspondence search of each
+ * shape model over them; objects from all levels merged (an object whose corners overlap a
+ * better one's is dropped); objects scored below options.threshold dropped.
+ *
+ * The bundle file, "partfit-detector 1" (text; loaded from a file or a memory buffer):
+ *
+ *     partfit-detector 1
+ *     features <patch> <directions> <bands> <rings> <blur> magnitude|oriented
+ *     train_size <pixels>                 cube size (longest corner distance) at training
+ *     prefilter_threshold <margin>
+ *     threshold <objective>               the default detection threshold
+ *     section corner_svm <bytes>          then exactly that many bytes: a libsvm model
+ *     section prefilter_svm <bytes>       likewise (optional: no cascade without it)
+ *     section shape <bytes>               a partfit-shape file; one or more
+ *     end
+ *
+ * Lines starting with '#' before the first section are comments. Loading checks that the corner
+ * SVM is a two-class model with label 1 whose features fit the feature bank (PF_ERR_MISMATCH),
+ * and everything else as the parts' own loaders do (PF_ERR_PARSE for a malformed bundle).
+ */
+typedef struct pf_detector pf_detector;
+
+/* The parts of a bundle, for pf_detector_new(); models are copied. */
+#define PF_DETECTOR_MAX_SHAPES 4
+typedef struct pf_detector_desc {
+    pf_feature_params features;
+    const pf_svm_model *corner_svm;
+    const pf_svm_model *prefilter;  /* may be NULL */
+    double prefilter_threshold;
+    double train_size;              /* pixels */
+    double threshold;
+    size_t n_shapes;                /* 1..PF_DETECTOR_MAX_SHAPES */
+    const pf_shape *shapes[PF_DETECTOR_MAX_SHAPES];
+} pf_detector_desc;
+
+PF_API enum pf_status pf_detector_new(const pf_detector_desc *desc, pf_detector **out);
+PF_API enum pf_status pf_detector_load_file(const char *path, pf_detector **out);
+PF_API enum pf_status pf_detector_load_buffer(const void *data, size_t size, pf_detector **out);
+PF_API void pf_detector_free(pf_detector *detector);
+/* The bundle's text: _size its length; _buffer writes it (no NUL) if capacity allows (else
+ * PF_ERR_SIZE) and sets *written; _file writes a file. */
+PF_API enum pf_status pf_detector_save_size(const pf_detector *detector, size_t *size);
+PF_API enum pf_status pf_detector_save_buffer(const pf_detector *detector, void *buffer,
+                                              size_t capacity, size_t *written);
+PF_API enum pf_status pf_detector_save_file(const pf_detector *detector, const char *path);
+/* The feature parameters, training size and thresholds of a detector (pointers into it). */
+PF_API enum pf_status pf_detector_describe(const pf_detector *detector, pf_detector_desc *out);
+
+typedef struct pf_detect_options {
+    double min_size, max_size;  /* object sizes searched, over the shorter side; default 0.2, 0.9 */
+    double level_ratio;         /* scale ratio between pyramid levels, > 1; default 1.6 */
+    size_t max_candidates;      /* K, candidates a level; default 30 */
+    double candidate_threshold; /* the least heatmap margin of a candidate; default -0.5 */
+    double min_distance;        /* candidate suppression radius, level pixels; default 3 */
+    size_t max_missing;         /* model points an object may miss; default 3 */
+    double threshold;           /* objects scored below are dropped; default NAN: the bundle's */
+    double confidence_weight;   /* beta of the search objective; default 1 */
+    size_t max_objects;         /* default 8 */
+    size_t step;                /* heatmap grid step, level pixels; default 2 (candidates are
+                                   refined to sub-pixel positions on it) */
+    int cascade;                /* 1 (default): the prefilter cascade; 0: the full heatmap */
+    int exact;                  /* 1: exact-mode SVM (slow); default 0 */
+    int keep_heatmap;           /* 1: return the heatmap of the level of the best object */
+} pf_detect_options;
+
+PF_API void pf_detect_options_default(pf_detect_options *options);
+
+/* A detected object. Points are in the image's pixels (origin at the top-left pixel's
+ * centre), one for every model point: the candidate's position where observed, where the
+ * fitted map puts the model point where missing. */
+typedef struct pf_object {
+    char model[32];             /* the shape model's name */
+    double score;               /* the search objective F (see pf_search) */
+    double shape_score;         /* its shape part: -chi2 / 2 - mu n_missing */
+    double confidence;          /* its corner part: the observed candidates' margins summed */
+    size_t n_points;
+    double points[PF_MAX_PARTS][2];
+    unsigned char observed[PF_MAX_PARTS];
+    size_t map_cols;            /* 3 for a 2D model (a 2x3 affine map), 4 for 3D (2x4 camera) */
+    double map[2][4];           /* image point = map . [model point; 1], in image pixels */
+    double level_scale;         /* the pyramid level it was found on (level = image x scale) */
+} pf_object;
+
+typedef struct pf_detect_timing {
+    double intensity_ms, features_ms, svm_ms, candidates_ms, search_ms, total_ms;
+} pf_detect_timing;
+
+typedef struct pf_detections {
+    size_t n_objects;
+    pf_object *objects;         /* best first */
+    size_t n_candidates;
+    pf_candidate *candidates;   /* every level's, in image pixels */
+    pf_image *heatmap;          /* with keep_heatmap: a level's heatmap, else NULL */
+    double heatmap_scale;       /* its level's scale s (level = image x s), and */
+    size_t heatmap_step;        /* its step k: heatmap pixel (i, j) holds the margin at image
+                                   pixel ((k i + .5) / s - .5, (k j + .5) / s - .5) */
+    size_t n_levels;
+    pf_detect_timing timing;
+} pf_detections;
+
+/* Detects objects in a view; *out gets a result to free with pf_detections_free(). */
+PF_API enum pf_status pf_detect(const pf_detector *detector, const pf_image_view *image,
+                                const pf_detect_options *options, pf_detections **out);
+PF_API void pf_detections_free(pf_detections *detections);
 
 #ifdef __cplusplus
 }

@@ -31,6 +31,7 @@ void pf_candidate_params_default(pf_candidate_params *params)
     params->min_distance = 3;
     params->subpixel = 1;
     params->scale = 1;
+    params->border = 0;
 }
 
 /* +1 or -1: the sign that makes a two-class model's decision value positive for part_label
@@ -265,8 +266,9 @@ enum pf_status pf_heatmap_candidates(const pf_image *heat, const pf_candidate_pa
     peak *peaks = malloc(cap_peaks * sizeof *peaks);
     if (!peaks)
         return PF_ERR_NOMEM;
-    for (size_t y = 0; y < h; y++)
-        for (size_t x = 0; x < w; x++) {
+    const size_t b = params->border;
+    for (size_t y = b; y + b < h; y++)
+        for (size_t x = b; x + b < w; x++) {
             float v = d[y * stride + x];
             if (!(v > params->threshold))
                 continue;

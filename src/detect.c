@@ -1,0 +1,731 @@
+/*
+ * The detector: a bundle of feature parameters, corner SVM, prefilter and shape models, and
+ * pf_detect(), which runs the whole pipeline over an image pyramid.
+ */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "internal.h"
+
+#define MAGIC "partfit-detector 1"
+#define MAX_UPSCALE 4.0
+
+struct pf_detector {
+    pf_feature_params feature_params;
+    pf_features *bank;
+    pf_svm_model *corner_svm, *prefilter;
+    double prefilter_threshold, train_size, threshold;
+    size_t n_shapes;
+    pf_shape *shapes[PF_DETECTOR_MAX_SHAPES];
+};
+
+void pf_detector_free(pf_detector *d)
+{
+    if (!d)
+        return;
+    pf_features_free(d->bank);
+    pf_svm_free(d->corner_svm);
+    pf_svm_free(d->prefilter);
+    for (size_t i = 0; i < d->n_shapes; i++)
+        pf_shape_free(d->shapes[i]);
+    free(d);
+}
+
+/* The checks every way of making a detector shares, once its parts are in place. */
+static enum pf_status check_detector(pf_detector *d)
+{
+    if (!isfinite(d->prefilter_threshold) || !isfinite(d->threshold) ||
+        !isfinite(d->train_size) || d->train_size < 8 || d->train_size > 4096)
+        return PF_ERR_ARG;
+    if (d->n_shapes == 0 || d->n_shapes > PF_DETECTOR_MAX_SHAPES)
+        return PF_ERR_ARG;
+    enum pf_status st = pf_features_new(&d->feature_params, &d->bank);
+    if (st != PF_OK)
+        return st;
+    const size_t dim = pf_features_dim(d->bank);
+    pf_svm_info info;
+    pf_svm_get_info(d->corner_svm, &info);
+    int has_part = info.labels && (info.labels[0] == 1 || info.labels[1] == 1);
+    if ((info.svm_type != PF_SVM_C_SVC && info.svm_type != PF_SVM_NU_SVC) || info.nr_class != 2 ||
+        !has_part || info.dim > dim || !info.fast_available)
+        return PF_ERR_MISMATCH;
+    if (d->prefilter) {
+        pf_svm_get_info(d->prefilter, &info);
+        has_part = info.labels && (info.labels[0] == 1 || info.labels[1] == 1);
+        if ((info.svm_type != PF_SVM_C_SVC && info.svm_type != PF_SVM_NU_SVC) ||
+            info.nr_class != 2 || !has_part || info.dim > dim ||
+            (info.kernel != PF_SVM_LINEAR && !info.fast_available))
+            return PF_ERR_MISMATCH;
+    }
+    return PF_OK;
+}
+
+/* A copy of a model through its own text, so a detector owns everything it holds. */
+static enum pf_status copy_svm(const pf_svm_model *m, pf_svm_model **out)
+{
+    size_t size, written;
+    enum pf_status st = pf_svm_save_size(m, &size);
+    if (st != PF_OK)
+        return st;
+    char *text = malloc(size ? size : 1);
+    if (!text)
+        return PF_ERR_NOMEM;
+    st = pf_svm_save_buffer(m, text, size, &written);
+    if (st == PF_OK)
+        st = pf_svm_load_buffer(text, written, out);
+    free(text);
+    return st;
+}
+
+static enum pf_status copy_shape(const pf_shape *s, pf_shape **out)
+{
+    size_t size, written;
+    enum pf_status st = pf_shape_text_size(s, &size);
+    if (st != PF_OK)
+        return st;
+    char *text = malloc(size + 1);
+    if (!text)
+        return PF_ERR_NOMEM;
+    st = pf_shape_text(s, text, size + 1, &written);
+    if (st == PF_OK)
+        st = pf_shape_load_buffer(text, written, out);
+    free(text);
+    return st;
+}
+
+enum pf_status pf_detector_new(const pf_detector_desc *desc, pf_detector **out)
+{
+    if (!out)
+        return PF_ERR_NULL;
+    *out = NULL;
+    if (!desc || !desc->corner_svm)
+        return PF_ERR_NULL;
+    if (desc->n_shapes == 0 || desc->n_shapes > PF_DETECTOR_MAX_SHAPES)
+        return PF_ERR_ARG;
+    pf_detector *d = calloc(1, sizeof *d);
+    if (!d)
+        return PF_ERR_NOMEM;
+    d->feature_params = desc->features;
+    d->prefilter_threshold = desc->prefilter_threshold;
+    d->train_size = desc->train_size;
+    d->threshold = desc->threshold;
+    enum pf_status st = copy_svm(desc->corner_svm, &d->corner_svm);
+    if (st == PF_OK && desc->prefilter)
+        st = copy_svm(desc->prefilter, &d->prefilter);
+    for (size_t i = 0; i < desc->n_shapes && st == PF_OK; i++) {
+        if (!desc->shapes[i]) {
+            st = PF_ERR_NULL;
+            break;
+        }
+        if ((st = copy_shape(desc->shapes[i], &d->shapes[i])) == PF_OK)
+            d->n_shapes++;
+    }
+    if (st == PF_OK)
+        st = check_detector(d);
+    if (st != PF_OK) {
+        pf_detector_free(d);
+        return st;
+    }
+    *out = d;
+    return PF_OK;
+}
+
+enum pf_status pf_detector_describe(const pf_detector *d, pf_detector_desc *out)
+{
+    if (!d || !out)
+        return PF_ERR_NULL;
+    memset(out, 0, sizeof *out);
+    out->features = d->feature_params;
+    out->corner_svm = d->corner_svm;
+    out->prefilter = d->prefilter;
+    out->prefilter_threshold = d->prefilter_threshold;
+    out->train_size = d->train_size;
+    out->threshold = d->threshold;
+    out->n_shapes = d->n_shapes;
+    for (size_t i = 0; i < d->n_shapes; i++)
+        out->shapes[i] = d->shapes[i];
+    return PF_OK;
+}
+
+/* ---- the bundle's text ------------------------------------------------------------------ */
+
+typedef struct {
+    const char *p, *end;
+} reader;
+
+/* The next line without its newline; 0 at the end of the buffer. */
+static int read_line(reader *r, const char **line, size_t *len)
+{
+    if (r->p >= r->end)
+        return 0;
+    const char *nl = memchr(r->p, '\n', (size_t)(r->end - r->p));
+    const char *stop = nl ? nl : r->end;
+    *line = r->p;
+    *len = (size_t)(stop - r->p);
+    r->p = nl ? nl + 1 : r->end;
+    return 1;
+}
+
+/* A line as a NUL-terminated copy in buf (at most cap - 1 bytes, else -1). */
+static int copy_line(const char *line, size_t len, char *buf, size_t cap)
+{
+    if (len >= cap)
+        return -1;
+    memcpy(buf, line, len);
+    buf[len] = '\0';
+    if (memchr(buf, '\0', len)) /* an embedded NUL is never valid here */
+        return -1;
+    return 0;
+}
+
+/* A finite number from the whole token, in the C locale's format ('.' decimal point). */
+static int parse_number(const char *tok, double *out)
+{
+    char *end;
+    if (!tok || !*tok)
+        return -1;
+    double v = strtod(tok, &end);
+    if (*end != '\0' || !isfinite(v))
+        return -1;
+    *out = v;
+    return 0;
+}
+
+static int parse_int_token(const char *tok, int *out)
+{
+    char *end;
+    if (!tok || !*tok)
+        return -1;
+    long v = strtol(tok, &end, 10);
+    if (*end != '\0' || v < -1000000 || v > 1000000)
+        return -1;
+    *out = (int)v;
+    return 0;
+}
+
+/* Splits buf in place into at most max tokens separated by spaces; returns the count. */
+static size_t split(char *buf, char **tok, size_t max)
+{
+    size_t n = 0;
+    char *p = buf;
+    while (*p) {
+        while (*p == ' ' || *p == '\t' || *p == '\r')
+            *p++ = '\0';
+        if (!*p)
+            break;
+        if (n == max)
+            return max + 1;
+        tok[n++] = p;
+        while (*p && *p != ' ' && *p != '\t' && *p != '\r')
+            p++;
+    }
+    return n;
+}
+
+static enum pf_status parse_bundle(const char *data, size_t size, pf_detector *d)
+{
+    reader r = {data, data + size};
+    const char *line;
+    size_t len;
+    char buf[256], *tok[10];
+    if (!read_line(&r, &line, &len) || copy_line(line, len, buf, sizeof buf) != 0)
+        return PF_ERR_PARSE;
+    if (len > 0 && buf[len - 1] == '\r')
+        buf[len - 1] = '\0';
+    if (strcmp(buf, MAGIC) != 0)
+        return PF_ERR_FORMAT;
+    int have_features = 0, have_size = 0, have_pre = 0, have_threshold = 0, ended = 0;
+    while (!ended && read_line(&r, &line, &len)) {
+        if (copy_line(line, len, buf, sizeof buf) != 0)
+            return PF_ERR_PARSE;
+        if (buf[0] == '#' && !d->corner_svm && d->n_shapes == 0)
+            continue;
+        size_t n = split(buf, tok, 8);
+        if (n == 0)
+            continue;
+        if (n > 8)
+            return PF_ERR_PARSE;
+        if (!strcmp(tok[0], "features") && n == 7 && !have_features) {
+            pf_feature_params *fp = &d->feature_params;
+            if (parse_int_token(tok[1], &fp->patch_size) || parse_int_token(tok[2], &fp->n_directions) ||
+                parse_int_token(tok[3], &fp->n_bands) || parse_int_token(tok[4], &fp->n_rings) ||
+                parse_number(tok[5], &fp->blur_sigma))
+                return PF_ERR_PARSE;
+            if (!strcmp(tok[6], "oriented"))
+                fp->kind = PF_FEAT_ORIENTED;
+            else if (!strcmp(tok[6], "magnitude"))
+                fp->kind = PF_FEAT_MAGNITUDE;
+            else
+                return PF_ERR_PARSE;
+            have_features = 1;
+        } else if (!strcmp(tok[0], "train_size") && n == 2 && !have_size) {
+            if (parse_number(tok[1], &d->train_size))
+                return PF_ERR_PARSE;
+            have_size = 1;
+        } else if (!strcmp(tok[0], "prefilter_threshold") && n == 2 && !have_pre) {
+            if (parse_number(tok[1], &d->prefilter_threshold))
+                return PF_ERR_PARSE;
+            have_pre = 1;
+        } else if (!strcmp(tok[0], "threshold") && n == 2 && !have_threshold) {
+            if (parse_number(tok[1], &d->threshold))
+                return PF_ERR_PARSE;
+            have_threshold = 1;
+        } else if (!strcmp(tok[0], "section") && n == 3) {
+            double bytes;
+            if (parse_number(tok[2], &bytes) || bytes < 0 || bytes != floor(bytes) ||
+                bytes > (double)(r.end - r.p))
+                return PF_ERR_PARSE;
+            const char *body = r.p;
+            size_t body_len = (size_t)bytes;
+            r.p += body_len;
+            /* The body ends the line it is on. */
+            if (r.p < r.end) {
+                if (*r.p != '\n')
+                    return PF_ERR_PARSE;
+                r.p++;
+            }
+            enum pf_status st;
+            if (!strcmp(tok[1], "corner_svm") && !d->corner_svm) {
+                st = pf_svm_load_buffer(body, body_len, &d->corner_svm);
+            } else if (!strcmp(tok[1], "prefilter_svm") && !d->prefilter) {
+                st = pf_svm_load_buffer(body, body_len, &d->prefilter);
+            } else if (!strcmp(tok[1], "shape") && d->n_shapes < PF_DETECTOR_MAX_SHAPES) {
+                st = pf_shape_load_buffer(body, body_len, &d->shapes[d->n_shapes]);
+                if (st == PF_OK)
+                    d->n_shapes++;
+            } else {
+                return PF_ERR_PARSE;
+            }
+            if (st != PF_OK)
+                return st == PF_ERR_NOMEM ? st : PF_ERR_PARSE;
+        } else if (!strcmp(tok[0], "end") && n == 1) {
+            ended = 1;
+        } else {
+            return PF_ERR_PARSE;
+        }
+    }
+    /* Everything required, and nothing after the end but blank space. */
+    if (!ended || !have_features || !have_size || !d->corner_svm || d->n_shapes == 0 ||
+        (d->prefilter && !have_pre))
+        return PF_ERR_PARSE;
+    for (; r.p < r.end; r.p++)
+        if (*r.p != '\n' && *r.p != ' ' && *r.p != '\t' && *r.p != '\r')
+            return PF_ERR_PARSE;
+    if (!have_threshold)
+        d->threshold = 0;
+    return PF_OK;
+}
+
+enum pf_status pf_detector_load_buffer(const void *data, size_t size, pf_detector **out)
+{
+    if (!out)
+        return PF_ERR_NULL;
+    *out = NULL;
+    if (!data)
+        return PF_ERR_NULL;
+    pf_detector *d = calloc(1, sizeof *d);
+    if (!d)
+        return PF_ERR_NOMEM;
+    enum pf_status st = parse_bundle(data, size, d);
+    if (st == PF_OK)
+        st = check_detector(d);
+    if (st != PF_OK) {
+        pf_detector_free(d);
+        return st;
+    }
+    *out = d;
+    return PF_OK;
+}
+
+enum pf_status pf_detector_load_file(const char *path, pf_detector **out)
+{
+    if (!out)
+        return PF_ERR_NULL;
+    *out = NULL;
+    if (!path)
+        return PF_ERR_NULL;
+    char *data;
+    size_t size;
+    enum pf_status st = pf__read_file(path, 1u << 28, &data, &size);
+    if (st != PF_OK)
+        return st;
+    st = pf_detector_load_buffer(data, size, out);
+    free(data);
+    return st;
+}
+
+/* The bundle's text into buf (when not NULL) and its length into *len. */
+static enum pf_status write_bundle(const pf_detector *d, char *buf, size_t *len)
+{
+    size_t pos = 0;
+    char head[512];
+    const pf_feature_params *fp = &d->feature_params;
+    int n = snprintf(head, sizeof head,
+                     MAGIC "\nfeatures %d %d %d %d %.17g %s\ntrain_size %.17g\n"
+                           "prefilter_threshold %.17g\nthreshold %.17g\n",
+                     fp->patch_size, fp->n_directions, fp->n_bands, fp->n_rings, fp->blur_sigma,
+                     fp->kind == PF_FEAT_ORIENTED ? "oriented" : "magnitude", d->train_size,
+                     d->prefilter_threshold, d->threshold);
+    if (n < 0 || (size_t)n >= sizeof head)
+        return PF_ERR_ARG;
+    if (buf)
+        memcpy(buf, head, (size_t)n);
+    pos += (size_t)n;
+    for (size_t part = 0; part < 2 + d->n_shapes; part++) {
+        const pf_svm_model *m = part == 0 ? d->corner_svm : part == 1 ? d->prefilter : NULL;
+        if (part == 1 && !m)
+            continue;
+        size_t body = 0, written;
+        enum pf_status st = m ? pf_svm_save_size(m, &body) : pf_shape_text_size(d->shapes[part - 2], &body);
+        if (st != PF_OK)
+            return st;
+        if (part < 2)
+            n = snprintf(head, sizeof head, "section %s %zu\n", part == 0 ? "corner_svm" : "prefilter_svm", body);
+        else
+            n = snprintf(head, sizeof head, "section shape %zu\n", body);
+        if (buf)
+            memcpy(buf + pos, head, (size_t)n);
+        pos += (size_t)n;
+        if (buf) {
+            if (m)
+                st = pf_svm_save_buffer(m, buf + pos, body, &written);
+            else {
+                /* pf_shape_text writes a NUL after the text: give it the byte after. */
+                char *tmp = malloc(body + 1);
+                if (!tmp)
+                    return PF_ERR_NOMEM;
+                st = pf_shape_text(d->shapes[part - 2], tmp, body + 1, &written);
+                memcpy(buf + pos, tmp, body);
+                free(tmp);
+            }
+            if (st != PF_OK)
+                return st;
+            buf[pos + body] = '\n';
+        }
+        pos += body + 1;
+    }
+    if (buf)
+        memcpy(buf + pos, "end\n", 4);
+    pos += 4;
+    *len = pos;
+    return PF_OK;
+}
+
+enum pf_status pf_detector_save_size(const pf_detector *d, size_t *size)
+{
+    if (!d || !size)
+        return PF_ERR_NULL;
+    return write_bundle(d, NULL, size);
+}
+
+enum pf_status pf_detector_save_buffer(const pf_detector *d, void *buffer, size_t capacity,
+                                       size_t *written)
+{
+    if (!d || !buffer || !written)
+        return PF_ERR_NULL;
+    size_t size;
+    enum pf_status st = write_bundle(d, NULL, &size);
+    if (st != PF_OK)
+        return st;
+    if (size > capacity)
+        return PF_ERR_SIZE;
+    st = write_bundle(d, buffer, &size);
+    if (st == PF_OK)
+        *written = size;
+    return st;
+}
+
+enum pf_status pf_detector_save_file(const pf_detector *d, const char *path)
+{
+    if (!d || !path)
+        return PF_ERR_NULL;
+    size_t size, written;
+    enum pf_status st = pf_detector_save_size(d, &size);
+    if (st != PF_OK)
+        return st;
+    char *buf = malloc(size);
+    if (!buf)
+        return PF_ERR_NOMEM;
+    st = pf_detector_save_buffer(d, buf, size, &written);
+    if (st == PF_OK)
+        st = pf__write_file(path, buf, written);
+    free(buf);
+    return st;
+}
+
+/* ---- detection -------------------------------------------------------------------------- */
+
+void pf_detect_options_default(pf_detect_options *o)
+{
+    if (!o)
+        return;
+    o->min_size = 0.2;
+    o->max_size = 0.9;
+    o->level_ratio = 1.6;
+    o->max_candidates = 30;
+    o->candidate_threshold = -0.5;
+    o->min_distance = 3;
+    o->max_missing = 3;
+    o->threshold = NAN;
+    o->confidence_weight = 1;
+    o->max_objects = 8;
+    o->step = 2;
+    o->cascade = 1;
+    o->exact = 0;
+    o->keep_heatmap = 0;
+}
+
+void pf_detections_free(pf_detections *r)
+{
+    if (!r)
+        return;
+    free(r->objects);
+    free(r->candidates);
+    pf_image_free(r->heatmap);
+    free(r);
+}
+
+static enum pf_status check_options(const pf_detect_options *o)
+{
+    if (!(o->min_size > 0) || !(o->max_size >= o->min_size) || o->max_size > 100 ||
+        !(o->level_ratio > 1.01) || o->level_ratio > 100 || o->max_candidates == 0 ||
+        o->max_candidates > 10000 || isnan(o->candidate_threshold) || !isfinite(o->min_distance) ||
+        o->min_distance < 0 || !(o->confidence_weight >= 0) || !isfinite(o->confidence_weight) ||
+        o->max_objects == 0 || o->max_objects > 1000 || o->max_missing > PF_MAX_PARTS ||
+        o->step == 0 || o->step > 8)
+        return PF_ERR_ARG;
+    return PF_OK;
+}
+
+/* An object's bounding box of its points. */
+static void object_box(const pf_object *o, double box[4])
+{
+    box[0] = box[1] = INFINITY;
+    box[2] = box[3] = -INFINITY;
+    for (size_t i = 0; i < o->n_points; i++) {
+        box[0] = fmin(box[0], o->points[i][0]);
+        box[1] = fmin(box[1], o->points[i][1]);
+        box[2] = fmax(box[2], o->points[i][0]);
+        box[3] = fmax(box[3], o->points[i][1]);
+    }
+}
+
+/* Intersection over union of two objects' boxes. */
+static double overlap(const pf_object *a, const pf_object *b)
+{
+    double p[4], q[4];
+    object_box(a, p);
+    object_box(b, q);
+    double iw = fmin(p[2], q[2]) - fmax(p[0], q[0]), ih = fmin(p[3], q[3]) - fmax(p[1], q[1]);
+    if (iw <= 0 || ih <= 0)
+        return 0;
+    double inter = iw * ih;
+    double ua = (p[2] - p[0]) * (p[3] - p[1]) + (q[2] - q[0]) * (q[3] - q[1]) - inter;
+    return ua > 0 ? inter / ua : 0;
+}
+
+static int compare_objects(const void *a, const void *b)
+{
+    const pf_object *p = a, *q = b;
+    if (p->score != q->score)
+        return p->score > q->score ? -1 : 1;
+    return (p->level_scale > q->level_scale) - (p->level_scale < q->level_scale);
+}
+
+/* A search detection on a level, as an object in image pixels. */
+static void to_object(const pf_detection *det, const pf_shape *shape, double scale,
+                      pf_object *o)
+{
+    pf_shape_desc desc;
+    pf_shape_describe(shape, &desc);
+    memset(o, 0, sizeof *o);
+    memcpy(o->model, desc.name, sizeof o->model);
+    o->score = det->objective;
+    o->shape_score = det->fit.score;
+    o->confidence = det->confidence;
+    o->n_points = desc.n_points;
+    o->level_scale = scale;
+    /* Level pixel u maps to image pixel (u + 0.5) / scale - 0.5: an affine map too. */
+    for (size_t j = 0; j < desc.n_points; j++) {
+        o->observed[j] = det->candidate[j] >= 0;
+        o->points[j][0] = (det->points[j][0] + 0.5) / scale - 0.5;
+        o->points[j][1] = (det->points[j][1] + 0.5) / scale - 0.5;
+    }
+    o->map_cols = desc.dim + 1;
+    for (int r = 0; r < 2; r++) {
+        for (size_t c = 0; c < desc.dim; c++)
+            o->map[r][c] = det->fit.affine.map[r][c] / scale;
+        o->map[r][desc.dim] = (det->fit.affine.map[r][desc.dim] + 0.5) / scale - 0.5;
+    }
+}
+
+enum pf_status pf_detect(const pf_detector *d, const pf_image_view *view,
+                         const pf_detect_options *options, pf_detections **out)
+{
+    if (!out)
+        return PF_ERR_NULL;
+    *out = NULL;
+    if (!d || !view)
+        return PF_ERR_NULL;
+    pf_detect_options defaults;
+    if (!options) {
+        pf_detect_options_default(&defaults);
+        options = &defaults;
+    }
+    enum pf_status st = check_options(options);
+    if (st != PF_OK)
+        return st;
+    const double t_start = pf__now_ms();
+    pf_detections *res = calloc(1, sizeof *res);
+    if (!res)
+        return PF_ERR_NOMEM;
+    pf_image *gray = NULL;
+    st = pf_intensity(view, &gray);
+    res->timing.intensity_ms = pf__now_ms() - t_start;
+    if (st != PF_OK) {
+        free(res);
+        return st;
+    }
+    const double threshold = isnan(options->threshold) ? d->threshold : options->threshold;
+    const size_t patch = (size_t)d->feature_params.patch_size;
+    const double shorter = (double)(gray->width < gray->height ? gray->width : gray->height);
+
+    /* Levels from the largest objects (smallest scale) to the smallest. */
+    size_t cap_objects = options->max_objects * 4 + 8, cap_cand = 0;
+    pf_object *objects = malloc(cap_objects * sizeof *objects);
+    pf_candidate *cand = malloc(options->max_candidates * sizeof *cand);
+    pf_detection *dets = malloc(options->max_objects * sizeof *dets);
+    size_t n_objects = 0;
+    if (!objects || !cand || !dets)
+        st = PF_ERR_NOMEM;
+    double best_score = -INFINITY;
+    for (double size = options->max_size * shorter; st == PF_OK && size >= options->min_size * shorter * 0.999;
+         size /= options->level_ratio) {
+        double scale = d->train_size / size;
+        if (scale > MAX_UPSCALE)
+            continue; /* enlarging further adds no detail, only cost */
+        size_t w = (size_t)lround((double)gray->width * scale), h = (size_t)lround((double)gray->height * scale);
+        if (w < patch || h < patch)
+            continue;
+        if (w > PF_IMAGE_MAX_SIDE || h > PF_IMAGE_MAX_SIDE)
+            break;
+        scale = (double)w / (double)gray->width; /* the exact ratio, x and y alike to rounding */
+        pf_image *level = NULL, *heat = NULL;
+        double t0 = pf__now_ms();
+        st = w == gray->width && h == gray->height ? PF_OK : pf_image_resize(gray, w, h, &level);
+        if (st != PF_OK)
+            break;
+        pf_heatmap_params hp;
+        pf_heatmap_params_default(&hp);
+        hp.exact = options->exact;
+        hp.step = options->step;
+        if (options->cascade && d->prefilter) {
+            hp.prefilter = d->prefilter;
+            hp.prefilter_threshold = d->prefilter_threshold;
+        }
+        pf_heatmap_stats hs;
+        st = pf_heatmap(d->bank, d->corner_svm, level ? level : gray, &hp, &heat, &hs);
+        res->timing.features_ms += hs.features_ms;
+        res->timing.svm_ms += hs.svm_ms + hs.prefilter_ms;
+        pf_image_free(level);
+        res->n_levels++;
+        if (st != PF_OK)
+            break;
+        (void)t0;
+        double t1 = pf__now_ms();
+        pf_candidate_params cp;
+        pf_candidate_params_default(&cp);
+        cp.threshold = options->candidate_threshold;
+        cp.max_candidates = options->max_candidates;
+        cp.min_distance = options->min_distance / (double)options->step;
+        cp.scale = (double)options->step;
+        /* The outermost pixels see a patch half outside the image: their margins are
+         * extrapolation, and a corner right on the edge is rare (cut cubes lose it). */
+        cp.border = (2 + options->step - 1) / options->step;
+        size_t n_cand = 0;
+        st = pf_heatmap_candidates(heat, &cp, cand, options->max_candidates, &n_cand);
+        double t2 = pf__now_ms();
+        res->timing.candidates_ms += t2 - t1;
+        /* Keep every level's candidates, in image pixels, for the caller. */
+        if (st == PF_OK && n_cand > 0) {
+            pf_candidate *grown = realloc(res->candidates, (res->n_candidates + n_cand) * sizeof *grown);
+            if (!grown)
+                st = PF_ERR_NOMEM;
+            else {
+                res->candidates = grown;
+                for (size_t i = 0; i < n_cand; i++) {
+                    pf_candidate c = cand[i];
+                    c.x = (c.x + 0.5) / scale - 0.5;
+                    c.y = (c.y + 0.5) / scale - 0.5;
+                    res->candidates[res->n_candidates++] = c;
+                }
+                cap_cand = res->n_candidates;
+            }
+        }
+        for (size_t s = 0; s < d->n_shapes && st == PF_OK; s++) {
+            pf_search_params sp;
+            pf_search_params_default(&sp);
+            sp.max_missing = options->max_missing;
+            sp.confidence_weight = options->confidence_weight;
+            sp.threshold = threshold;
+            size_t n_det = 0;
+            st = pf_search(d->shapes[s], cand, n_cand, &sp, dets, options->max_objects, &n_det, NULL);
+            for (size_t k = 0; k < n_det && st == PF_OK; k++) {
+                if (n_objects == cap_objects) {
+                    pf_object *grown = realloc(objects, 2 * cap_objects * sizeof *grown);
+                    if (!grown) {
+                        st = PF_ERR_NOMEM;
+                        break;
+                    }
+                    objects = grown;
+                    cap_objects *= 2;
+                }
+                to_object(&dets[k], d->shapes[s], scale, &objects[n_objects++]);
+            }
+            /* The heatmap of the level that holds the best object so far. */
+            if (st == PF_OK && options->keep_heatmap && n_det > 0 && dets[0].objective > best_score) {
+                best_score = dets[0].objective;
+                pf_image_free(res->heatmap);
+                res->heatmap = heat;
+                res->heatmap_scale = scale;
+                res->heatmap_step = options->step;
+                heat = NULL;
+            }
+        }
+        if (options->keep_heatmap && best_score == -INFINITY && heat) { /* no object yet: the finest */
+            pf_image_free(res->heatmap);
+            res->heatmap = heat;
+            res->heatmap_scale = scale;
+            res->heatmap_step = options->step;
+            heat = NULL;
+        }
+        pf_image_free(heat);
+        res->timing.search_ms += pf__now_ms() - t2;
+    }
+    (void)cap_cand;
+    pf_image_free(gray);
+    free(cand);
+    free(dets);
+    if (st != PF_OK) {
+        free(objects);
+        pf_detections_free(res);
+        return st;
+    }
+    /* Merge the levels: best first, an object overlapping a better one is dropped. */
+    qsort(objects, n_objects, sizeof *objects, compare_objects);
+    size_t kept = 0;
+    for (size_t i = 0; i < n_objects && kept < options->max_objects; i++) {
+        int dup = 0;
+        for (size_t k = 0; k < kept && !dup; k++)
+            dup = overlap(&objects[i], &objects[k]) > 0.3;
+        if (!dup)
+            objects[kept++] = objects[i];
+    }
+    res->objects = objects;
+    res->n_objects = kept;
+    res->timing.total_ms = pf__now_ms() - t_start;
+    *out = res;
+    return PF_OK;
+}
