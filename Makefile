@@ -257,6 +257,15 @@ bundle: $(TOOL)
 
 .PHONY: corner-models bundle
 
+# ---- shape models --------------------------------------------------------------------------
+
+# Remakes the default shape models (README, "Shape models") from 1500 synthetic scenes and the
+# real photos 1-20 (REAL_DATA, below; 21-40 stay for evaluation). make test does not need it.
+.PHONY: models
+models: $(TOOL)
+	$(TOOL) train-shape --data $(REAL_DATA):1-20 --synth 1500 --seed 1 --dim 2 --out models/cube2d.shape
+	$(TOOL) train-shape --data $(REAL_DATA):1-20 --synth 1500 --seed 1 --dim 3 --out models/cube3d.shape
+
 # ---- evaluation (a benchmark, not a test) --------------------------------------------------
 
 # The real photos live beside the repository in the development setup; eval skips them if absent.

@@ -896,7 +896,8 @@ PF_API enum pf_status pf_cube_canonicalize(pf_object_annotation *object);
 typedef struct pf_search_params {
     size_t max_missing;        /* default 3 */
     double confidence_weight;  /* beta >= 0; default 1 */
-    double threshold;          /* default 0; -INFINITY for the best assignment whatever it is */
+    double threshold;          /* default NAN: 2 mu (two points' evidence beyond the dim + 1
+                                  any map fits); -INFINITY: the best assignment whatever it is */
     int exhaustive;            /* default 0 */
 } pf_search_params;
 

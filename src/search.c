@@ -456,7 +456,7 @@ static void node(search *s, state *st, list *parent, size_t depth)
         lists[j] = parent ? parent[j] : compat_after(s, j, st->has_floor[j], st->floor_rank[j]);
     }
     double bound = bound_of(s), tol = tol_of(bound);
-    double g[PF_MAX_PARTS];
+    double g[PF_MAX_PARTS], value[PF_MAX_PARTS];
     for (size_t i = 0; i < nu; i++)
         g[i] = cap_of(s, lists[undecided[i]]);
     size_t k_left = s->max_missing - st->n_missing;
@@ -518,15 +518,35 @@ again:
                 size_t *out = s->pool + (depth * m + j) * s->n, n_out;
                 gather_grid(s, j, lists[j], px, py, rho2, out, &n_out);
                 lists[j] = (list){out, n_out};
+                /* What the point may add at most: the completion adds at most nu points, each
+                 * raising the residual by w e^2 / (1 + nu w h) at least (the fit's curvature
+                 * shared among them: r_{P+Q} - r_P >= sum_q min_dA [|dA|_M^2 / nu +
+                 * w_q |e_q - dA x_q|^2]), its chi2 by that over S_max at least. */
+                double pen = w / (2 * smax * (1 + (double)nu * w * h)) * (1 - 1e-9);
+                double best = -INFINITY;
+                for (size_t k = 0; k < n_out; k++) {
+                    const cand *c = &s->c[out[k]];
+                    if (s->beta * c->conf <= best)
+                        break; /* in rank order */
+                    double ex = c->x - px, ey = c->y - py;
+                    double v = s->beta * c->conf - pen * (ex * ex + ey * ey);
+                    if (!s->used[out[k]] && v > best)
+                        best = v;
+                }
+                value[i] = best;
             }
+            double base = s->beta * st->conf - s->mu * (double)st->n_missing;
+            if (base - r / (2 * smax) + completion(value, nu, k_left, s->mu) < bound - tol)
+                return;
+            /* Less slack in the confidences (the slack that bounds the scale must come from
+             * them alone): filter the lists again. */
             for (size_t i = 0; i < nu; i++)
                 g[i] = cap_of(s, lists[undecided[i]]);
-            ub = s->beta * st->conf - s->mu * (double)st->n_missing +
-                 completion(g, nu, k_left, s->mu);
+            ub = base + completion(g, nu, k_left, s->mu);
             if (ub < bound - tol)
                 return;
             if (round == 0 && ub - bound + tol < 0.5 * gamma) {
-                gamma = ub - bound + tol; /* much less slack: filter the lists again */
+                gamma = ub - bound + tol;
                 goto again;
             }
         }
@@ -761,131 +781,101 @@ static const pf__tuple *tuple_of(const search *s, const size_t *points)
     return &s->shape->tuples[key];
 }
 
-/* The best (lowest) rank above floor_rank point j may take within the disc; SIZE_MAX if none. */
-static size_t best_in_disc(const search *s, size_t j, bool has_floor, size_t floor_rank, double px,
-                           double py, double rho2)
+/* The most point j may add within the disc of rho2 around (px, py), over the candidates
+ * ranked below floor_rank: beta conf - pen |z - (px, py)|^2, and beta conf alone into *cap;
+ * -INFINITY for both if there is none. */
+static double best_in_disc(const search *s, size_t j, size_t floor_rank, double px, double py,
+                           double rho2, double pen, double *cap)
 {
+    *cap = -INFINITY;
     double rho = sqrt(rho2);
     /* Cell coordinates; truncation equals floor wherever it matters (negatives clamp to 0). */
     double fx0 = (px - rho - s->gx0) * s->inv_cell, fx1 = (px + rho - s->gx0) * s->inv_cell;
     double fy0 = (py - rho - s->gy0) * s->inv_cell, fy1 = (py + rho - s->gy0) * s->inv_cell;
     if (fx1 < 0 || fy1 < 0 || fx0 >= (double)s->gw || fy0 >= (double)s->gh)
-        return SIZE_MAX;
+        return -INFINITY;
     size_t x0 = fx0 < 0 ? 0 : (size_t)fx0, y0 = fy0 < 0 ? 0 : (size_t)fy0;
     size_t x1 = fx1 >= (double)s->gw ? s->gw - 1 : (size_t)fx1;
     size_t y1 = fy1 >= (double)s->gh ? s->gh - 1 : (size_t)fy1;
-    size_t best = SIZE_MAX;
+    double best = -INFINITY;
     int type = s->shape->type[j];
     if ((double)(x1 - x0 + 1) * (double)(y1 - y0 + 1) * 2 >= (double)s->n) {
-        list l = compat_after(s, j, has_floor, floor_rank);
+        list l = compat_after(s, j, true, floor_rank);
         for (size_t k = 0; k < l.len; k++) {
             const cand *c = &s->c[l.item[k]];
-            double dx = c->x - px, dy = c->y - py;
-            if (!s->used[l.item[k]] && dx * dx + dy * dy <= rho2)
-                return l.item[k];
+            if (s->beta * c->conf <= best)
+                break; /* in rank order: no later one can do better */
+            double dx = c->x - px, dy = c->y - py, e2 = dx * dx + dy * dy;
+            if (s->used[l.item[k]] || e2 > rho2)
+                continue;
+            if (s->beta * c->conf > *cap)
+                *cap = s->beta * c->conf;
+            if (s->beta * c->conf - pen * e2 > best)
+                best = s->beta * c->conf - pen * e2;
         }
-        return SIZE_MAX;
+        return best;
     }
     for (size_t gy = y0; gy <= y1; gy++)
         for (size_t gx = x0; gx <= x1; gx++) {
             size_t k = gy * s->gw + gx;
             for (size_t q = s->cell_start[k]; q < s->cell_start[k + 1]; q++) {
                 size_t rank = s->cell_item[q];
-                if (rank >= best)
-                    break; /* items are in rank order */
-                if ((has_floor && rank <= floor_rank) || s->used[rank])
-                    continue;
                 const cand *c = &s->c[rank];
-                double dx = c->x - px, dy = c->y - py;
-                if (dx * dx + dy * dy <= rho2 && compatible(c->type, type))
-                    best = rank;
+                if (s->beta * c->conf <= best)
+                    break; /* items are in rank order */
+                if (rank <= floor_rank || s->used[rank])
+                    continue;
+                double dx = c->x - px, dy = c->y - py, e2 = dx * dx + dy * dy;
+                if (e2 > rho2 || !compatible(c->type, type))
+                    continue;
+                if (s->beta * c->conf > *cap)
+                    *cap = s->beta * c->conf;
+                if (s->beta * c->conf - pen * e2 > best)
+                    best = s->beta * c->conf - pen * e2;
             }
         }
     return best;
 }
 
-/* The last seed member's hypotheses: its model point j, with what does not depend on which
- * candidate it is (the seed's map is L = Lfix + (z_r - z_1) Einv[d - 1], point q lands at
- * P_q + (z_r - z_1) coef_q[d - 1]). */
+/* The last seed member's hypotheses: its model point j, the seed's tuple, the other points. */
 typedef struct hyp {
     size_t j;
     bool prepared;
     const pf__tuple *tp;
-    double Lfix[2][3], Bfix[2][2];
     size_t n_others;
     size_t other[PF_MAX_PARTS];
-    double P[PF_MAX_PARTS][2];
     double g_fixed[PF_MAX_PARTS]; /* caps of the others already dependent, else NAN */
 } hyp;
 
-/* The fixed parts of a hypothesis, when it is first needed. */
 static void prepare_hyp(search *s, const seed *sd, hyp *h)
 {
-    size_t d = s->dim;
-    h->prepared = true;
     size_t points[4];
-    for (size_t k = 0; k < d; k++)
+    for (size_t k = 0; k < s->dim; k++)
         points[k] = sd->point[k];
-    points[d] = h->j;
+    points[s->dim] = h->j;
+    h->prepared = true;
     h->tp = tuple_of(s, points);
-    const pf__tuple *tp = h->tp;
-    if (!tp || !tp->ok)
-        return;
-    const cand *z1 = &s->c[sd->rank[0]];
-    double Zf[2][3] = {{0}}; /* image edges of members 2..d */
-    for (size_t k = 0; k + 1 < d; k++) {
-        Zf[0][k] = s->c[sd->rank[k + 1]].x - z1->x;
-        Zf[1][k] = s->c[sd->rank[k + 1]].y - z1->y;
-    }
-    for (size_t row = 0; row < 2; row++) {
-        for (size_t a = 0; a < d; a++) {
-            double v = 0;
-            for (size_t k = 0; k + 1 < d; k++)
-                v += Zf[row][k] * tp->Einv[k][a];
-            h->Lfix[row][a] = v;
-        }
-        for (size_t col = 0; col < 2; col++) {
-            double v = 0;
-            for (size_t k = 0; k + 1 < d; k++)
-                v += Zf[row][k] * tp->G[k][col];
-            h->Bfix[row][col] = v;
-        }
-    }
-    for (size_t i = 0; i < h->n_others; i++) {
-        size_t q = h->other[i];
-        h->P[q][0] = z1->x;
-        h->P[q][1] = z1->y;
-        for (size_t k = 0; k + 1 < d; k++) {
-            h->P[q][0] += Zf[0][k] * tp->coef[q][k];
-            h->P[q][1] += Zf[1][k] * tp->coef[q][k];
-        }
-    }
 }
 
-/* Can the seed completed by candidate r as hypothesis h still lead to an assignment at least
- * as good as the best? node()'s bounds at the seed, with its map interpolated from the tuple
- * table and each point's disc looked up in turn, stopping as soon as the confidence bound
- * falls short. g holds the others' caps and is spoilt. */
-static bool seed_may_win(search *s, const seed *sd, hyp *h, size_t r, double base,
-                         double ub, double *g)
+/* Can a complete seed still lead to an assignment at least as good as the best? node()'s
+ * bounds at the seed, with its map interpolated from the tuple table (L = Zd Einv, Zd the image
+ * edges from the first member z1) and each other point's disc looked up in turn, stopping as
+ * soon as the bound falls short. g holds the others' confidence caps (spoilt), floor_rank their
+ * floors, base the members' part. True when it cannot tell (no finite best, a loose fit). */
+static bool seed_check(search *s, const cand *z1, const double Zd[2][3], const pf__tuple *tp,
+                       size_t n_others, const size_t *other, const size_t *floor_rank,
+                       double base, double ub, double *g)
 {
     size_t d = s->dim;
     double bound = bound_of(s), tol = tol_of(bound);
     if (!isfinite(bound))
         return true;
-    if (!h->prepared)
-        prepare_hyp(s, sd, h);
-    const pf__tuple *tp = h->tp;
-    if (!tp || !tp->ok)
-        return true;
     s->fits++; /* the seed's interpolating map */
-    const cand *z1 = &s->c[sd->rank[0]], *zr = &s->c[r];
-    double dr0 = zr->x - z1->x, dr1 = zr->y - z1->y;
     double L[2][3] = {{0}};
-    for (size_t a = 0; a < d; a++) {
-        L[0][a] = h->Lfix[0][a] + dr0 * tp->Einv[d - 1][a];
-        L[1][a] = h->Lfix[1][a] + dr1 * tp->Einv[d - 1][a];
-    }
+    for (size_t row = 0; row < 2; row++)
+        for (size_t a = 0; a < d; a++)
+            for (size_t k = 0; k < d; k++)
+                L[row][a] += Zd[row][k] * tp->Einv[k][a];
     double fro2, prod = pf__map_area(d, (const double(*)[3])L, &fro2);
     double abar = 0.5 * sqrt(fro2 + 2 * prod) * (1 + 1e-12) + 1e-300;
     double gamma = ub - bound + tol, lambda = tp->lambda;
@@ -894,12 +884,15 @@ static bool seed_may_win(search *s, const seed *sd, hyp *h, size_t r, double bas
     double kappa = (2 * gamma + sqrt(2 * gamma * lambda)) / (lambda - 2 * gamma);
     double dmax = abar * kappa, smax = (abar + dmax) * (abar + dmax);
     if (s->shape->orient_sign != 0) {
-        double B00 = h->Bfix[0][0] + dr0 * tp->G[d - 1][0], B01 = h->Bfix[0][1] + dr0 * tp->G[d - 1][1];
-        double B10 = h->Bfix[1][0] + dr1 * tp->G[d - 1][0], B11 = h->Bfix[1][1] + dr1 * tp->G[d - 1][1];
-        double det = B00 * B11 - B01 * B10;
+        double B[2][2] = {{0}};
+        for (size_t row = 0; row < 2; row++)
+            for (size_t col = 0; col < 2; col++)
+                for (size_t k = 0; k < d; k++)
+                    B[row][col] += Zd[row][k] * tp->G[k][col];
+        double det = B[0][0] * B[1][1] - B[0][1] * B[1][0];
         int o = det > 0 ? 1 : det < 0 ? -1 : 0;
         if (o != s->shape->orient_sign) {
-            double f2 = B00 * B00 + B01 * B01 + B10 * B10 + B11 * B11;
+            double f2 = B[0][0] * B[0][0] + B[0][1] * B[0][1] + B[1][0] * B[1][0] + B[1][1] * B[1][1];
             double sum = sqrt(f2 + 2 * fabs(det)), diff2 = f2 - 2 * fabs(det);
             double big = 0.5 * (sum + (diff2 > 0 ? sqrt(diff2) : 0));
             double margin = big > 0 ? fabs(det) / big : 0;
@@ -908,21 +901,32 @@ static bool seed_may_win(search *s, const seed *sd, hyp *h, size_t r, double bas
         }
     }
     double budget = 2 * gamma * smax * (1 + 1e-9);
-    for (size_t i = 0; i < h->n_others; i++) {
-        size_t q = h->other[i];
-        double px = h->P[q][0] + dr0 * tp->coef[q][d - 1];
-        double py = h->P[q][1] + dr1 * tp->coef[q][d - 1];
-        size_t u = sd->level[q];
-        size_t floor_rank = u > 0 ? sd->rank[u - 1] : r;
-        size_t best = best_in_disc(s, q, true, floor_rank, px, py, budget * tp->q[q]);
-        double gi = best == SIZE_MAX ? -INFINITY : s->beta * s->c[best].conf;
-        if (gi < g[i]) {
-            g[i] = gi;
-            ub = base + completion(g, h->n_others, s->kleft, s->mu);
+    double K = (double)n_others, value[PF_MAX_PARTS];
+    memcpy(value, g, n_others * sizeof *g);
+    for (size_t i = 0; i < n_others; i++) {
+        size_t q = other[i];
+        double px = z1->x, py = z1->y;
+        for (size_t k = 0; k < d; k++) {
+            px += Zd[0][k] * tp->coef[q][k];
+            py += Zd[1][k] * tp->coef[q][k];
+        }
+        /* Each point the completion adds raises the residual by at least w e^2 / (1 + K w h)
+         * (the fit's curvature shared among the K points it may add), so its chi2 by that over
+         * S_max at least (see node()). */
+        double w = s->shape->weight[q], wh = w * tp->q[q] - 1, cap;
+        double pen = w / (2 * smax * (1 + K * wh)) * (1 - 1e-9);
+        value[i] = best_in_disc(s, q, floor_rank[i], px, py, budget * tp->q[q], pen, &cap);
+        if (base + completion(value, n_others, s->kleft, s->mu) < bound - tol)
+            return false;
+        if (cap < g[i]) {
+            /* Less slack in the confidences: a smaller scale bound and smaller discs for the
+             * points still to look up (the ones looked up already were looked up in larger
+             * ones, which errs on the safe side). The slack must come from the confidences
+             * alone: chi2 / 2 <= confidences - bound. */
+            g[i] = cap;
+            ub = base + completion(g, n_others, s->kleft, s->mu);
             if (ub < bound - tol)
                 return false;
-            /* Less slack: smaller discs for the points still to look up (the ones looked up
-             * already were looked up in larger ones, which only errs on the safe side). */
             gamma = ub - bound + tol;
             kappa = (2 * gamma + sqrt(2 * gamma * lambda)) / (lambda - 2 * gamma);
             dmax = abar * kappa;
@@ -931,6 +935,32 @@ static bool seed_may_win(search *s, const seed *sd, hyp *h, size_t r, double bas
         }
     }
     return true;
+}
+
+/* The seed completed by candidate r as hypothesis h (see seed_check). */
+static bool seed_may_win(search *s, const seed *sd, hyp *h, size_t r, double base,
+                         double ub, double *g)
+{
+    if (!isfinite(bound_of(s)))
+        return true;
+    if (!h->prepared)
+        prepare_hyp(s, sd, h);
+    if (!h->tp || !h->tp->ok)
+        return true;
+    size_t d = s->dim, floor_rank[PF_MAX_PARTS];
+    const cand *z1 = &s->c[sd->rank[0]];
+    double Zd[2][3] = {{0}};
+    for (size_t k = 0; k < d; k++) {
+        const cand *c = &s->c[k + 1 < d ? sd->rank[k + 1] : r];
+        Zd[0][k] = c->x - z1->x;
+        Zd[1][k] = c->y - z1->y;
+    }
+    for (size_t i = 0; i < h->n_others; i++) {
+        size_t u = sd->level[h->other[i]];
+        floor_rank[i] = u > 0 ? sd->rank[u - 1] : r;
+    }
+    return seed_check(s, z1, (const double(*)[3])Zd, h->tp, h->n_others, h->other, floor_rank,
+                      base, ub, g);
 }
 
 /* The seed's last member: every candidate ranked below the others, as every model point still
@@ -1178,7 +1208,7 @@ void pf_search_params_default(pf_search_params *params)
         return;
     params->max_missing = 3;
     params->confidence_weight = 1;
-    params->threshold = 0;
+    params->threshold = NAN;
     params->exhaustive = 0;
 }
 
@@ -1211,7 +1241,7 @@ enum pf_status pf_search(const pf_shape *shape, const pf_candidate *candidates, 
     if (capacity == 0 || n > MAX_CANDIDATES)
         return PF_ERR_SIZE;
     if (!(params->confidence_weight >= 0) || !isfinite(params->confidence_weight) ||
-        isnan(params->threshold) || params->threshold == INFINITY ||
+        params->threshold == INFINITY ||
         (params->exhaustive != 0 && params->exhaustive != 1))
         return PF_ERR_ARG;
     for (size_t i = 0; i < n; i++)
@@ -1228,7 +1258,8 @@ enum pf_status pf_search(const pf_shape *shape, const pf_candidate *candidates, 
     s.beta = params->confidence_weight;
     s.mu = shape->missing_penalty;
     s.offset = s.mu * ((double)s.m - (double)s.dim - 1);
-    s.threshold = params->threshold;
+    /* The default: two points beyond what any map fits, each fitting well. */
+    s.threshold = isnan(params->threshold) ? 2 * shape->missing_penalty : params->threshold;
     double rms = 0, cen[3] = {0, 0, 0};
     for (size_t j = 0; j < s.m; j++)
         for (size_t a = 0; a < 3; a++)

@@ -1,4 +1,5 @@
 /* Shape model files (format in partfit.h): a strict line reader and the writer. */
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -85,8 +86,8 @@ static bool field_number(const line *l, size_t k, double *out)
 
 static bool field_int(const line *l, size_t k, long lo, long hi, long *out)
 {
-    double v;
-    if (!field_number(l, k, &v) || v != (double)(long)v || v < (double)lo || v > (double)hi)
+    double v; /* the range first: a huge value does not fit in a long */
+    if (!field_number(l, k, &v) || !(v >= (double)lo && v <= (double)hi) || v != floor(v))
         return false;
     *out = (long)v;
     return true;

@@ -379,8 +379,6 @@ static void test_bad_input(void **state)
     q.confidence_weight = NAN;
     assert_int_equal(pf_search(shape, c, 8, &q, det, 2, &nd, NULL), PF_ERR_ARG);
     q = p;
-    q.threshold = NAN;
-    assert_int_equal(pf_search(shape, c, 8, &q, det, 2, &nd, NULL), PF_ERR_ARG);
     q.threshold = INFINITY;
     assert_int_equal(pf_search(shape, c, 8, &q, det, 2, &nd, NULL), PF_ERR_ARG);
     q = p;

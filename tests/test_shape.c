@@ -478,7 +478,8 @@ static void test_file_hostile(void **state)
         {"6", "points -1"},        {"7", "point 0 0 0 -1"},   {"7", "point 0 0 0.01"},
         {"7", "point 0 0 0.01 -1 5"}, {"7", "point 0 0 -0.01 -1"}, {"7", "point 0 0 0.01 -2"},
         {"7", "point 0 + 0.01 -1"}, {"7", "point 0 0 .01 -1"}, {"7", "point 0 0 0.01 1.5"},
-        {"7", "pointy 0 0 0.01 -1"},
+        {"7", "pointy 0 0 0.01 -1"},      {"7", "point 0 0 0.01 6666666666666666666666666"},
+        {"6", "points 1e300"},            {"5", "orientation 0 1 2 -1e30"},
     };
     for (size_t i = 0; i < sizeof lines / sizeof lines[0]; i++)
         assert_int_equal(load(with_line(atoi(lines[i][0]), lines[i][1])), PF_ERR_PARSE);

@@ -24,6 +24,8 @@ int cmd_detect(int argc, char **argv);
 int cmd_bundle(int argc, char **argv);
 int cmd_svm_predict(int argc, char **argv); /* cmd_svm_predict.c */
 int cmd_synth(int argc, char **argv);       /* cmd_synth.c */
+int cmd_train_shape(int argc, char **argv); /* cmd_shape.c */
+int cmd_fit(int argc, char **argv);         /* cmd_shape.c */
 
 /* An 8-bit image owned by the tool (interleaved, channels 1, 3 or 4; RGB order). */
 typedef struct cli_image {

@@ -17,6 +17,8 @@ static const struct {
     {"features", cmd_features, "one pixel's descriptor, or training vectors: features IMAGE --at X,Y | --data ANN --libsvm OUT"},
     {"heatmap", cmd_heatmap, "the corner heatmap and its candidates: heatmap IMAGE --model M --out heat.png"},
     {"reduce-svm", cmd_reduce_svm, "fewer vectors for an RBF SVM: reduce-svm --model IN --vectors N --out OUT"},
+    {"train-shape", cmd_train_shape, "learn a cube shape model by EM: train-shape --data ANN --dim 2|3 --out cube.shape"},
+    {"fit", cmd_fit, "objects among your own part candidates: fit --shape FILE --json < candidates.json"},
     {"train-corners", cmd_train_corners, "train the corner SVM with libsvm: train-corners --data ANN --out corner.model"},
     {"svm-predict", cmd_svm_predict,
      "libsvm's svm-predict: svm-predict [-b 0|1] [-q] test_file model_file output_file"},

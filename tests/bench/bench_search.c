@@ -1,0 +1,138 @@
+/* Correspondence search figures: for 10 to 200 candidates, the median and worst time, the fits
+ * evaluated, and what trying every assignment would cost (the paper's formula). */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "bench.h"
+#include "partfit.h"
+
+#ifndef M_PI
+#define M_PI 3.14159265358979323846
+#endif
+
+static uint64_t rng_state = 0xbb67ae8584caa73bull;
+static double urand(void) /* splitmix64 */
+{
+    uint64_t z = (rng_state += 0x9e3779b97f4a7c15ull);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+    return (double)((z ^ (z >> 31)) >> 11) / 9007199254740992.0;
+}
+static double nrand(void)
+{
+    double u = urand() + 1e-300, v = urand();
+    return sqrt(-2 * log(u)) * cos(2 * M_PI * v);
+}
+
+/*
+ * An instance: the corners of one box of a pf_synth scene (perspective, any viewpoint and
+ * proportions; corners out of view or behind other boxes missing, at least min_seen of the 7
+ * in view), a pixel of noise, among
+ * clutter spread over the 640 x 480 image. Confidences like a part detector's margins: the
+ * box's corners N(1, 0.5), clutter N(clutter_mean, 0.7) - with clutter_mean -0.5 one in ten
+ * clutter candidates passes 0.5; with 0 ("hard"), a quarter.
+ */
+static size_t instance(size_t n, double clutter_mean, int min_seen, pf_candidate *c)
+{
+    static unsigned char *pixels;
+    static uint64_t seed = 5000000;
+    pf_synth_params sp;
+    pf_synth_params_default(&sp);
+    sp.effects = 0;
+    sp.p_empty = sp.p_impossible = 0;
+    sp.min_cubes = sp.max_cubes = 1;
+    if (!pixels)
+        pixels = malloc(sp.width * sp.height);
+    size_t k = 0;
+    for (;;) {
+        pf_synth_truth t;
+        if (pf_synth_render(&sp, seed++, PF_GRAY8, pixels, sp.width, &t) != PF_OK ||
+            t.n_objects == 0)
+            continue;
+        const pf_synth_object *o = &t.objects[0];
+        int seen = 0;
+        for (int j = 0; j < 7; j++)
+            seen += o->visible[j] != 0;
+        if (seen < min_seen)
+            continue;
+        for (int j = 0; j < 7 && k < n; j++)
+            if (o->visible[j])
+                c[k++] = (pf_candidate){o->corners[j][0] + nrand(), o->corners[j][1] + nrand(),
+                                        1 + 0.5 * nrand(), -1};
+        break;
+    }
+    while (k < n)
+        c[k++] = (pf_candidate){640 * urand(), 480 * urand(), clutter_mean + 0.7 * nrand(), -1};
+    for (size_t i = n; i-- > 1;) {
+        size_t j = (size_t)(urand() * (double)(i + 1));
+        pf_candidate t = c[i];
+        c[i] = c[j];
+        c[j] = t;
+    }
+    return n;
+}
+
+static int by_value(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return x < y ? -1 : x > y;
+}
+
+static void run(const char *prefix, pf_shape *shape, double clutter_mean, int min_seen,
+                int trials)
+{
+    const size_t sizes[] = {10, 20, 50, 100, 200};
+    pf_search_params p;
+    pf_search_params_default(&p);
+    for (size_t s = 0; s < sizeof sizes / sizeof sizes[0]; s++) {
+        size_t n = sizes[s];
+        double *ms = malloc((size_t)trials * sizeof *ms), fits = 0;
+        pf_candidate *c = malloc(n * sizeof *c);
+        int found = 0;
+        for (int t = 0; t < trials; t++) {
+            instance(n, clutter_mean, min_seen, c);
+            pf_detection det;
+            size_t nd;
+            pf_search_stats st;
+            double t0 = bench_now_ms();
+            pf_search(shape, c, n, &p, &det, 1, &nd, &st);
+            ms[t] = bench_now_ms() - t0;
+            fits += st.fits;
+            found += nd > 0;
+        }
+        qsort(ms, (size_t)trials, sizeof *ms, by_value);
+        char name[96];
+        snprintf(name, sizeof name, "%s.n%zu_median_ms", prefix, n);
+        bench_print(name, ms[trials / 2]);
+        snprintf(name, sizeof name, "%s.n%zu_worst_ms", prefix, n);
+        bench_print(name, ms[trials - 1]);
+        snprintf(name, sizeof name, "%s.n%zu_fits", prefix, n);
+        bench_print(name, fits / trials);
+        snprintf(name, sizeof name, "%s.n%zu_brute_force_count", prefix, n);
+        bench_print(name, pf_search_count(7, n, p.max_missing));
+        snprintf(name, sizeof name, "%s.n%zu_found", prefix, n);
+        bench_print(name, (double)found / trials);
+        free(ms);
+        free(c);
+    }
+}
+
+int main(void)
+{
+    pf_shape *s2, *s3;
+    if (pf_shape_load_file("models/cube2d.shape", &s2) != PF_OK)
+        pf_shape_cube(2, &s2);
+    if (pf_shape_load_file("models/cube3d.shape", &s3) != PF_OK)
+        pf_shape_cube(3, &s3);
+    /* The shipped models; views with up to 2 corners hidden, then only complete views; the
+     * 3D model; clutter as confident as a quarter of the corners. */
+    run("search", s2, -0.5, 5, 20);
+    run("search_complete", s2, -0.5, 7, 20);
+    run("search3d", s3, -0.5, 5, 20);
+    run("search3d_complete", s3, -0.5, 7, 20);
+    run("search_hard", s2, 0, 5, 10);
+    pf_shape_free(s2);
+    pf_shape_free(s3);
+    return 0;
+}

@@ -1,0 +1,68 @@
+#!/bin/sh
+# partfit train-shape and partfit fit from the command line.
+set -eu
+tool=${PARTFIT_TOOL:-build/partfit}
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+
+# Training: synthetic scenes only (fast), both kinds of model; the files load (fit uses them).
+"$tool" train-shape --synth 60 --seed 3 --dim 2 --out "$tmp/c2.shape" > "$tmp/train.txt"
+"$tool" train-shape --synth 60 --seed 3 --dim 3 --out "$tmp/c3.shape" >> "$tmp/train.txt"
+grep -q "2D model of 7 points" "$tmp/train.txt"
+grep -q "3D model of 7 points" "$tmp/train.txt"
+head -1 "$tmp/c2.shape" | grep -qx "partfit-shape 1"
+
+# A cube's 7 corners (front vertex, then the outline counter-clockwise on screen), shifted
+# and scaled, among clutter: fit finds exactly them, with every model.
+awk 'BEGIN {
+    srand(5); pi = atan2(0, -1)
+    printf "{\"candidates\": [[300, 200, 1.2]"
+    for (k = 0; k < 6; k++) {
+        a = pi / 6 - k * pi / 3; r = 60 + (k % 2) * 4
+        printf ", [%.3f, %.3f, %.2f]", 300 + r * cos(a), 200 + r * sin(a) * 0.9, 1 + k / 10
+    }
+    for (i = 0; i < 12; i++) printf ", [%.1f, %.1f, %.2f]", 640 * rand(), 480 * rand(), rand() - 0.8
+    print "]}"
+}' > "$tmp/cands.json"
+for model in models/cube2d.shape models/cube3d.shape "$tmp/c2.shape" "$tmp/c3.shape"; do
+    "$tool" fit --shape "$model" --json < "$tmp/cands.json" > "$tmp/out.json"
+    grep -q '"detections": \[{"model": "cube"' "$tmp/out.json"
+    grep -q '"observed": \[true, true, true, true, true, true, true\]' "$tmp/out.json"
+    grep -q '"timing_ms"' "$tmp/out.json"
+    # The front vertex is the candidate in the middle (whichever way the outline is read).
+    grep -q '"points": \[\[300.00, 200.00\]' "$tmp/out.json"
+done
+# The brute force agrees on a small input (8 candidates: timing aside, the same output).
+awk '{ n = split($0, p, "], ");
+    out = p[1]; for (i = 2; i <= 8; i++) out = out "], " p[i]; print out "]]}" }' \
+    "$tmp/cands.json" > "$tmp/small.json"
+"$tool" fit --shape models/cube2d.shape --json < "$tmp/small.json" | sed 's/"timing_ms".*//' > "$tmp/fast.txt"
+"$tool" fit --shape models/cube2d.shape --json --exhaustive --in "$tmp/small.json" |
+    sed 's/"timing_ms".*//' > "$tmp/brute.txt"
+cmp "$tmp/fast.txt" "$tmp/brute.txt"
+# Human-readable output, a type column, an empty list.
+"$tool" fit --shape models/cube2d.shape --max-objects 1 < "$tmp/cands.json" | grep -q "1 detection"
+echo '{"candidates": [[1, 2, 0.5, 0], [3, 4, 0.5, -1]]}' |
+    "$tool" fit --shape models/cube2d.shape --json | grep -q '"detections": \[\]'
+echo '{"candidates": []}' | "$tool" fit --shape models/cube2d.shape | grep -q "0 detections"
+
+# Bad input: a clear message and a non-zero exit.
+if echo '{"candidates": [[1, 2]]}' | "$tool" fit --shape models/cube2d.shape 2>"$tmp/err"; then exit 1; fi
+grep -q "candidate 0" "$tmp/err"
+if echo '{"candidates": [[1, 2, 3, 0.5]]}' | "$tool" fit --shape models/cube2d.shape 2>"$tmp/err"; then exit 1; fi
+if echo '{"candidates": [[1, 2, "x"]]}' | "$tool" fit --shape models/cube2d.shape 2>"$tmp/err"; then exit 1; fi
+if echo '[1, 2, 3' | "$tool" fit --shape models/cube2d.shape 2>"$tmp/err"; then exit 1; fi
+grep -q "not JSON" "$tmp/err"
+if echo '{"points": []}' | "$tool" fit --shape models/cube2d.shape 2>"$tmp/err"; then exit 1; fi
+grep -q "expected" "$tmp/err"
+if echo '{}' | "$tool" fit --shape "$tmp/missing.shape" 2>"$tmp/err"; then exit 1; fi
+grep -q "could not be opened" "$tmp/err"
+printf 'partfit-shape 2\n' > "$tmp/bad.shape"
+if echo '{}' | "$tool" fit --shape "$tmp/bad.shape" 2>"$tmp/err"; then exit 1; fi
+grep -q "malformed" "$tmp/err"
+if "$tool" fit < "$tmp/cands.json" 2>/dev/null; then exit 1; fi
+if "$tool" fit --shape models/cube2d.shape --threshold x < "$tmp/cands.json" 2>/dev/null; then exit 1; fi
+if "$tool" train-shape --dim 4 --synth 5 --out "$tmp/x.shape" 2>/dev/null; then exit 1; fi
+if "$tool" train-shape --dim 2 --data "$tmp/missing.xml" --out "$tmp/x.shape" 2>"$tmp/err"; then exit 1; fi
+grep -q "could not be opened" "$tmp/err"
+echo "cli shape: ok"
