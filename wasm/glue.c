@@ -111,8 +111,8 @@ static char *finish(text_buf *b)
  * an option at its default. JS reads this list rather than repeating it. */
 #define OPTION_LIST(X)                                                                       \
     X(min_size) X(max_size) X(level_ratio) X(max_candidates) X(candidate_threshold)           \
-    X(min_distance) X(max_missing) X(threshold) X(confidence_weight) X(max_objects) X(cascade) \
-    X(exact) X(keep_heatmap)
+    X(min_distance) X(max_missing) X(threshold) X(confidence_weight) X(max_objects) X(step)      \
+    X(cascade) X(exact) X(keep_heatmap)
 
 #define OPTION_NAME(name) #name ","
 #define OPTION_INDEX(name) OPT_##name,
@@ -162,6 +162,7 @@ EXPORT int pfw_detect(const pf_detector *detector, const uint8_t *rgba, size_t w
     set_double(&o.threshold, opts[OPT_threshold]);
     set_double(&o.confidence_weight, opts[OPT_confidence_weight]);
     set_count(&o.max_objects, opts[OPT_max_objects], 0);
+    set_count(&o.step, opts[OPT_step], 0);
     set_flag(&o.cascade, opts[OPT_cascade]);
     set_flag(&o.exact, opts[OPT_exact]);
     set_flag(&o.keep_heatmap, opts[OPT_keep_heatmap]);
@@ -242,8 +243,8 @@ EXPORT char *pfw_detections_json(const pf_detections *r)
     put_num(&b, t->total_ms);
     put_fmt(&b, "},\"levels\":%zu,\"heatmap\":", r->n_levels);
     if (r->heatmap) {
-        put_fmt(&b, "{\"width\":%zu,\"height\":%zu,\"scale\":", r->heatmap->width,
-                r->heatmap->height);
+        put_fmt(&b, "{\"width\":%zu,\"height\":%zu,\"step\":%zu,\"scale\":", r->heatmap->width,
+                r->heatmap->height, r->heatmap_step);
         put_num(&b, r->heatmap_scale);
         put_str(&b, "}");
     } else

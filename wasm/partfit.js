@@ -32,7 +32,7 @@
     minSize: 'min_size', maxSize: 'max_size', levelRatio: 'level_ratio',
     maxCandidates: 'max_candidates', candidateThreshold: 'candidate_threshold',
     minDistance: 'min_distance', maxMissing: 'max_missing', threshold: 'threshold',
-    confidenceWeight: 'confidence_weight', maxObjects: 'max_objects', cascade: 'cascade',
+    confidenceWeight: 'confidence_weight', maxObjects: 'max_objects', step: 'step', cascade: 'cascade',
     exact: 'exact', heatmap: 'keep_heatmap',
   };
 
@@ -104,8 +104,8 @@
       /*
        * image: {data, width, height} with RGBA bytes (an ImageData, or the same shape).
        * opts: minSize, maxSize, levelRatio, maxCandidates (K), candidateThreshold, minDistance,
-       * maxMissing, threshold, confidenceWeight, maxObjects, cascade, exact, heatmap (also the
-       * heatmap's colour range: heatmapRange [lo, hi], default [-1, 1]).
+       * maxMissing, threshold, confidenceWeight, maxObjects, step, cascade, exact, heatmap (and
+       * the heatmap's colour range: heatmapRange [lo, hi], default [-0.8, 1]).
        */
       detect(image, opts = {}) {
         const det = this._live();
@@ -130,7 +130,7 @@
           check(M._pfw_detect(det, pixels, width, height, optsPtr, outPtr), 'detect');
           const res = u32()[outPtr / 4];
           try {
-            return readResult(res, width, height, opts.heatmapRange || [-1, 1], alloc);
+            return readResult(res, width, height, opts.heatmapRange || [-0.8, 1], alloc);
           } finally {
             M._pf_detections_free(res);
           }

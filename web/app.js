@@ -303,9 +303,11 @@
       ctx.save();
       ctx.globalAlpha = Number(controls.opacity.value);
       ctx.imageSmoothingEnabled = true;
-      // Heatmap pixel i is centred on image pixel (i + 0.5) / s - 0.5: its edges fall at i / s.
-      const s = r.heatmap.scale;
-      ctx.drawImage(state.heat, 0, 0, r.heatmap.width / s, r.heatmap.height / s);
+      // Heatmap pixel i holds the margin at image pixel (k i + 0.5) / s - 0.5, the centre of a
+      // cell k / s image pixels wide (canvas coordinates are image coordinates + 0.5).
+      const {scale: s, step: k} = r.heatmap;
+      const origin = (0.5 - k / 2) / s;
+      ctx.drawImage(state.heat, origin, origin, (r.heatmap.width * k) / s, (r.heatmap.height * k) / s);
       ctx.restore();
     }
     if (src.truth && controls.showTruth.checked) {

@@ -19,24 +19,26 @@ const TOOL = process.env.PARTFIT_TOOL ? path.resolve(process.env.PARTFIT_TOOL) :
 const MODEL = path.resolve(ROOT, process.env.PARTFIT_MODEL || 'models/cube.pfd');
 const {createPartfit, PartfitError} = require(path.join(BUILD, 'wasm/partfit.js'));
 
-// The demo's example scenes (make web renders the same seed) and a QVGA one.
+// The demo's example scenes (make web renders the same seed) with the defaults, and QVGA ones
+// with options, passed to the tool and to detect() alike.
 const SCENES = [
-  {seed: 8, n: 3, width: 480, height: 360},
-  {seed: 21, n: 1, width: 320, height: 240},
+  {seed: 8, n: 3, width: 480, height: 360, cli: [], js: {}},
+  {seed: 21, n: 2, width: 320, height: 240, cli: ['-K', '16', '--max-missing', '2', '--min-size', '0.3'],
+    js: {maxCandidates: 16, maxMissing: 2, minSize: 0.3}},
 ];
 
 const tmp = fs.mkdtempSync(path.join(os.tmpdir(), 'partfit-wasm-'));
 test.after(() => fs.rmSync(tmp, {recursive: true, force: true}));
 
+// Each scene set's files, with the options it is detected with.
 function renderScenes() {
-  const files = [];
-  for (const s of SCENES) {
+  return SCENES.map((s) => {
     const dir = path.join(tmp, `seed${s.seed}`);
     execFileSync(TOOL, ['synth', '--n', String(s.n), '--seed', String(s.seed), '--width', String(s.width),
       '--height', String(s.height), '--out', dir], {stdio: 'ignore'});
-    for (let i = 0; i < s.n; i++) files.push(path.join(dir, `scene_0000${i}.png`));
-  }
-  return files;
+    const files = Array.from({length: s.n}, (_, i) => path.join(dir, `scene_0000${i}.png`));
+    return {...s, files};
+  });
 }
 
 let pfPromise;
@@ -54,46 +56,49 @@ function statusOf(fn) {
 }
 
 test('detections match the native library on the example scenes', {skip: !fs.existsSync(MODEL) && `no ${MODEL}`}, async () => {
-  const files = renderScenes();
-  const native = execFileSync(TOOL, ['detect', '--model', MODEL, '--json', '--quiet', ...files], {encoding: 'utf8'})
-    .trim().split('\n').map((line) => JSON.parse(line));
-  assert.equal(native.length, files.length);
+  const sets = renderScenes();
   const pf = await partfit();
   const det = pf.loadDetector(fs.readFileSync(MODEL));
   let objects = 0, worst = 0;
+  let scenes = 0;
   try {
-    for (let f = 0; f < files.length; f++) {
-      const image = readPng(files[f]);
-      const r = det.detect(image);
-      const want = native[f].detections;
-      assert.equal(r.objects.length, want.length, `${files[f]}: object count`);
-      for (let i = 0; i < want.length; i++) {
-        const got = r.objects[i];
-        assert.equal(got.model, want[i].model);
-        assert.equal(got.points.length, want[i].points.length);
-        assert.deepEqual(got.observed, want[i].observed, `${files[f]} object ${i}: observed corners`);
-        for (let j = 0; j < got.points.length; j++) {
-          const d = Math.hypot(got.points[j][0] - want[i].points[j][0], got.points[j][1] - want[i].points[j][1]);
-          worst = Math.max(worst, d);
-          assert.ok(d <= 0.5, `${files[f]} object ${i} point ${j}: ${got.points[j]} vs ${want[i].points[j]}`);
+    for (const set of sets) {
+      const native = execFileSync(TOOL, ['detect', '--model', MODEL, '--json', '--quiet', ...set.cli, ...set.files],
+        {encoding: 'utf8'}).trim().split('\n').map((line) => JSON.parse(line));
+      assert.equal(native.length, set.files.length);
+      set.files.forEach((file, f) => {
+        const r = det.detect(readPng(file), set.js);
+        const want = native[f].detections;
+        assert.equal(r.objects.length, want.length, `${file}: object count`);
+        for (let i = 0; i < want.length; i++) {
+          const got = r.objects[i];
+          assert.equal(got.model, want[i].model);
+          assert.equal(got.points.length, want[i].points.length);
+          assert.deepEqual(got.observed, want[i].observed, `${file} object ${i}: observed corners`);
+          for (let j = 0; j < got.points.length; j++) {
+            const d = Math.hypot(got.points[j][0] - want[i].points[j][0], got.points[j][1] - want[i].points[j][1]);
+            worst = Math.max(worst, d);
+            assert.ok(d <= 0.5, `${file} object ${i} point ${j}: ${got.points[j]} vs ${want[i].points[j]}`);
+          }
+          assert.ok(Math.abs(got.score - want[i].score) <= 1e-3 * Math.max(1, Math.abs(want[i].score)),
+            `${file} object ${i}: score ${got.score} vs ${want[i].score}`);
+          objects++;
         }
-        assert.ok(Math.abs(got.score - want[i].score) <= 1e-3 * Math.max(1, Math.abs(want[i].score)),
-          `${files[f]} object ${i}: score ${got.score} vs ${want[i].score}`);
-        objects++;
-      }
+        scenes++;
+      });
     }
   } finally {
     det.free();
   }
   assert.ok(objects > 0, 'the example scenes should hold some cubes');
-  console.log(`${objects} objects in ${files.length} scenes as natively; largest point difference ${worst.toFixed(3)} px`);
+  console.log(`${objects} objects in ${scenes} scenes as natively; largest point difference ${worst.toFixed(3)} px`);
 });
 
 test('memory stays flat over 100 detections', {skip: !fs.existsSync(MODEL) && `no ${MODEL}`}, async () => {
   const pf = await partfit();
   const det = pf.loadDetector(fs.readFileSync(MODEL));
   const scene = pf.synth({seed: 5, width: 160, height: 120});
-  const opts = {heatmap: true, maxCandidates: 12};
+  const opts = {heatmap: true, maxCandidates: 8, maxMissing: 1, minSize: 0.45}; // quick: memory is the point
   det.detect(scene, opts); // the first call may grow memory once
   const memory = pf.memoryBytes(), inUse = pf.heapInUse();
   for (let i = 0; i < 100; i++) {
@@ -110,11 +115,15 @@ test('the heatmap comes as margins and as RGBA bytes for an ImageData', {skip: !
   const pf = await partfit();
   const det = pf.loadDetector(fs.readFileSync(MODEL));
   const scene = pf.synth({seed: 9, width: 320, height: 240});
-  const lo = -0.5, hi = 1.5;
-  const r = det.detect(scene, {heatmap: true, heatmapRange: [lo, hi]});
+  const lo = -0.5, hi = 1;
+  const r = det.detect(scene, {heatmap: true, heatmapRange: [lo, hi], maxCandidates: 8, maxMissing: 1});
   const h = r.heatmap;
-  assert.ok(h.scale > 0 && Math.abs(h.width - Math.round(320 * h.scale)) <= 1);
+  // The heatmap samples its level (the image scaled by h.scale) every h.step pixels.
+  assert.ok(h.scale > 0 && h.step >= 1);
+  assert.ok(Math.abs(h.width - Math.ceil((320 * h.scale) / h.step)) <= 1, `heatmap width ${h.width}`);
+  assert.ok(Math.abs(h.height - Math.ceil((240 * h.scale) / h.step)) <= 1, `heatmap height ${h.height}`);
   assert.equal(h.values.length, h.width * h.height);
+  assert.equal(h.rgba.length, 4 * h.width * h.height);
   let transparent = 0, opaque = 0;
   for (let i = 0; i < h.values.length; i++) {
     const a = h.rgba[4 * i + 3];
@@ -126,8 +135,13 @@ test('the heatmap comes as margins and as RGBA bytes for an ImageData', {skip: !
       opaque++;
     }
   }
+  // Stronger margins are never fainter.
+  const order = [...h.values.keys()].sort((a, b) => h.values[a] - h.values[b]);
+  for (let i = 1; i < order.length; i++) {
+    assert.ok(h.rgba[4 * order[i] + 3] >= h.rgba[4 * order[i - 1] + 3], 'alpha rises with the margin');
+  }
   assert.ok(transparent > 0, 'some pixels are not corners');
-  assert.equal(det.detect(scene).heatmap, null, 'no heatmap unless asked for');
+  assert.equal(det.detect(scene, {maxCandidates: 8, maxMissing: 1}).heatmap, null, 'no heatmap unless asked for');
   det.free();
   console.log(`heatmap ${h.width}x${h.height}: ${transparent} transparent, ${opaque} opaque pixels`);
 });
