@@ -798,29 +798,33 @@ PF_API enum pf_status pf_shape_save_file(const pf_shape *shape, const char *path
 
 /*
  * Learning a model by EM (the paper's section 3). Examples are annotated objects (n_parts = m,
- * visible flags for missing points). The noise model above, with each example i's scale a free
- * parameter s_i, gives the log-likelihood
+ * visible flags for missing points), the maps A_i the latent variables, each example i's noise
+ * scale s_i a free parameter. Maximising the likelihood over the maps themselves is degenerate
+ * (with a variance per point the maps interpolate dim + 1 points exactly and their variances go
+ * to 0), so the maps are integrated out (flat prior): with k_i observed points, r_i the weighted
+ * residual of the least-squares map and M_i the homogeneous weighted scatter of the example's
+ * model points, the marginal log-likelihood is
  *
- *   L = sum_i sum_{j observed in i} [ -log(2 pi sigma_j^2 s_i^2) - |z_ij - A_i x_j|^2 / (2 sigma_j^2 s_i^2) ]
+ *   L = sum_i [ -(k_i - dim - 1) log(2 pi s_i^2) - sum_{j in i} log sigma_j^2
+ *               - r_i / (2 s_i^2) - log det M_i ].
  *
- * and each iteration maximises it exactly over one block of unknowns at a time, so L never
- * decreases: (1) for every example its map A_i by the closed form, its scale s_i, and, when
- * relabelings are given, which of them it takes (the one with the largest L_i); (2) every
- * model point x_j by weighted least squares over the examples that observe it; (3) every
- * variance sigma_j^2 (or, unweighted, one shared variance: S = identity up to scale);
- * (4) the gauge, which changes nothing in L. It stops when L gains less than tolerance per
- * example. Examples with too few points to constrain the shape (dim + 2 observed points at
- * least) are left out. The initial model is init (same m and dim) or else an affine
- * factorisation (Tomasi-Kanade: the top dim eigenvectors of the normalised, centred complete
- * examples), which needs dim + 1 complete examples.
+ * Each iteration: the E-step (each example's posterior map, its best s_i and, when relabelings
+ * are given, the one with the largest L_i), then the model points (each a quadratic in the
+ * posterior), then the variances (or one shared variance when unweighted: S = identity up to
+ * scale). Every step maximises L or its EM bound exactly, so L never decreases. The affine frame
+ * is held by dim + 1 pinned points during EM, the gauge applied at the end. It stops when L
+ * gains less than tolerance per example. Examples with fewer than dim + 2 observed points are
+ * left out. The initial model is init (same m and dim) or else an affine factorisation
+ * (Tomasi-Kanade: the top dim eigenvectors of the normalised, centred complete examples), which
+ * needs dim + 1 complete examples.
  *
- * Reported variances. The free scales s_i serve the likelihood; the score measures the noise
- * against scale(A_i), and the maximum-likelihood variances are biased low, as the maps absorb
- * 2 (dim + 1) degrees of freedom of each example. So the model gets, at the end, each point's
- * squared residuals over scale(A_i)^2 divided by their expected value sum_i (1 - leverage_ij):
- * unbiased under the noise model. mu, unless given, is the prior above with a the mean area of
- * the examples' convex hulls over scale(A_i)^2 and q the fraction of points missing (clamped to
- * [0.02, 0.5]).
+ * Reported variances are re-estimated for the score's noise model (noise over scale(A_i)),
+ * unbiased whatever the fits' weights: with H_i a fit's hat matrix,
+ * E[e_ij^2 / scale_i^2] = sum_k (I - H_i)_jk^2 sigma_k^2, m linear equations in the m variances
+ * summed over the examples. Directions these equations determine poorly take the pooled
+ * variance (for a 3D box, the joined against the far outline corners is never determined).
+ * mu, unless given, is the prior above with a the mean area of the examples' convex hulls over
+ * scale(A_i)^2 and q the fraction of points missing (clamped to [0.02, 0.5]).
  */
 typedef struct pf_shape_learn_params {
     size_t dim;                        /* 2 or 3; default 2 */
@@ -840,7 +844,8 @@ typedef struct pf_shape_learn_info {
     int converged;          /* 1 if it stopped by the tolerance */
     size_t n_used;          /* examples used */
     double log_likelihood;  /* L at the end */
-    double *trace;          /* optional, the caller's: L after each iteration */
+    double *trace;          /* optional, the caller's: L at the start, then after each
+                               iteration */
     size_t trace_capacity;  /* entries trace has room for */
     size_t trace_len;       /* entries written */
     unsigned char *chosen;  /* optional, the caller's, n entries: the relabeling each example

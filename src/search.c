@@ -1,7 +1,8 @@
 /*
  * The correspondence search: the assignment of candidates to model points with the largest
- * objective F = beta sum conf - chi2 / 2 - mu n_missing (partfit.h), by brute force (the
- * definition) or by an exact branch and bound.
+ * objective F = beta sum conf + mu (k - dim - 1) - chi2 / 2 (partfit.h), by brute force (the
+ * definition) or by an exact branch and bound. The bounds below work with F less its constant
+ * mu (m - dim - 1): an observed point adds its confidence, a missing one -mu.
  *
  * The branch and bound
  * --------------------
@@ -40,6 +41,14 @@
  *   orientation triangle is turned the wrong way is pruned when delta_max |E|_2 is below the
  *   smallest singular value of the triangle's image (E its model edges): no completion can
  *   turn it back.
+ *   The residual of what is added: splitting the fit's curvature among the K points a
+ *   completion may add, r_{P+Q} - r_P = min_dA [|dA|_M^2 + sum_q w_q |e_q - dA x_q|^2]
+ *   >= sum_q min_dA [|dA|_M^2 / K + w_q |e_q - dA x_q|^2] = sum_q w_q e_q^2 / (1 + K w_q h_q),
+ *   so each undecided point is worth at most beta conf - w e^2 / (2 S_max (1 + K w h)) over the
+ *   candidates in its disc. (Gamma, and so S_max, must come from the confidences alone:
+ *   chi2 / 2 <= confidences - best.)
+ * The passes: iterative deepening on F (pf_search), each pass looking only at assignments above
+ * a floor, so the bounds have a good best to beat from the start.
  * Nodes are pruned only when their bound is below the best F so far by more than a relative
  * 1e-9, leaves are scored by the same function as the brute force, and ties compare
  * assignment vectors, so the result is the brute force's.

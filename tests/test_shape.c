@@ -343,6 +343,7 @@ static void test_orientation(void **state)
     assert_int_equal(pf_shape_cube(2, &cube), PF_OK);
     assert_int_equal(pf_shape_fit(cube, &nan_z[0][0], NULL, &r), PF_ERR_ARG);
     assert_int_equal(pf_shape_fit(NULL, &z[0][0], NULL, &r), PF_ERR_NULL);
+    pf_shape_free(cube);
     assert_int_equal(pf_shape_cube(4, &cube), PF_ERR_ARG);
     assert_null(cube);
 }
