@@ -319,10 +319,14 @@ uninstall:
 # ---- Debian packages ----------------------------------------------------------------------
 
 DEB_PACKAGES := build-essential pkg-config libsvm-dev libsvm-tools libopencv-dev libcmocka-dev \
-                emscripten clang-14 libclang-rt-14-dev opencv-doc nodejs npm chromium
+                emscripten clang-14 libclang-rt-14-dev opencv-doc chromium
+# Node and npm count as present when their commands are (another distribution's nodejs may
+# bring npm with it and conflict with Debian's npm package).
+DEB_COMMANDS := node:nodejs npm:npm
 
 deps:
-	@missing=$$(for p in $(DEB_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || echo $$p; done); \
+	@missing=$$(for p in $(DEB_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || echo $$p; done; \
+	  for cp in $(DEB_COMMANDS); do command -v $${cp%%:*} >/dev/null 2>&1 || echo $${cp#*:}; done); \
 	if [ -n "$$missing" ]; then \
 	  echo "deps: installing$$(echo $$missing | sed 's/^/ /')"; \
 	  sudo=; [ "$$(id -u)" = 0 ] || sudo=sudo; \
