@@ -15,6 +15,9 @@
   ];
   // Larger pictures are scaled down first: detection time grows with the pixels.
   const MAX_SIDE = 960;
+  // The page's K is below the library's default (30): the exact search's time grows steeply
+  // with K, and a page should answer in a second or two.
+  const PAGE_K = 16;
   const WEBCAM_WIDTH = 320;
   // The wireframe: the outline 1..6 and the front vertex 0 joined to 1, 3 and 5.
   const CUBE_EDGES = [[1, 2], [2, 3], [3, 4], [4, 5], [5, 6], [6, 1], [0, 1], [0, 3], [0, 5]];
@@ -100,7 +103,7 @@
 
   function resetControls() {
     controls.threshold.value = state.info ? String(state.info.threshold) : '0';
-    controls.k.value = '30';
+    controls.k.value = String(PAGE_K);
     controls.missing.value = controls.missing.max;
     showValues();
   }
@@ -296,7 +299,10 @@
       canvas.height = height;
     }
     ctx.putImageData(src.image, 0, 0);
-    const unit = Math.max(1, Math.min(width, height) / 300); // line widths follow the picture
+    // Image pixels a screen pixel: lines and labels keep their size on screen however the
+    // picture is scaled to fit.
+    const shown = canvas.getBoundingClientRect().width;
+    const unit = Math.min(8, Math.max(0.25, shown > 0 ? width / shown : 1));
     const r = state.result;
     let cubes = 0;
     if (r && state.heat && controls.showHeat.checked) {
@@ -311,14 +317,14 @@
       ctx.restore();
     }
     if (src.truth && controls.showTruth.checked) {
-      for (const o of src.truth) drawWireframe(o.corners, COLOURS.truth, 1.2 * unit, [5 * unit, 4 * unit]);
+      for (const o of src.truth) drawWireframe(o.corners, COLOURS.truth, 1.5 * unit, [6 * unit, 5 * unit]);
     }
     if (r && controls.showCand.checked) {
-      ctx.lineWidth = unit;
+      ctx.lineWidth = 1.5 * unit;
       ctx.strokeStyle = COLOURS.ring;
       for (const c of r.candidates) {
         ctx.beginPath();
-        ctx.arc(c.x + 0.5, c.y + 0.5, 3.5 * unit, 0, 2 * Math.PI);
+        ctx.arc(c.x + 0.5, c.y + 0.5, 5 * unit, 0, 2 * Math.PI);
         ctx.stroke();
       }
     }
@@ -326,18 +332,18 @@
       r.objects.forEach((o, i) => {
         const colour = i === 0 ? COLOURS.best : COLOURS.other;
         if (o.points.length === 7) {
-          drawWireframe(o.points, colour, 2 * unit);
+          drawWireframe(o.points, colour, 3.5 * unit);
           cubes++;
         }
         for (let j = 0; j < o.points.length; j++) {
           const [x, y] = o.points[j];
           ctx.beginPath();
-          ctx.arc(x + 0.5, y + 0.5, 3 * unit, 0, 2 * Math.PI);
+          ctx.arc(x + 0.5, y + 0.5, 4.5 * unit, 0, 2 * Math.PI);
           if (o.observed[j]) {
             ctx.fillStyle = COLOURS.observed;
             ctx.fill();
           } else {
-            ctx.lineWidth = 1.5 * unit;
+            ctx.lineWidth = 2 * unit;
             ctx.strokeStyle = '#ffffff';
             ctx.stroke();
           }
@@ -369,15 +375,15 @@
     const xs = o.points.map((p) => p[0]), ys = o.points.map((p) => p[1]);
     const text = `#${i + 1} ${o.model} ${o.score.toFixed(1)}`;
     ctx.save();
-    ctx.font = `600 ${Math.round(11 * unit)}px system-ui, sans-serif`;
-    const w = ctx.measureText(text).width + 8 * unit, h = 16 * unit;
+    ctx.font = `600 ${(14 * unit).toFixed(1)}px system-ui, sans-serif`;
+    const w = ctx.measureText(text).width + 10 * unit, h = 22 * unit;
     const x = Math.min(Math.max(0, Math.min(...xs)), canvas.width - w);
     const y = Math.min(Math.max(0, Math.min(...ys) - h - 4 * unit), canvas.height - h);
     ctx.fillStyle = 'rgba(18, 21, 27, 0.8)';
     ctx.fillRect(x, y, w, h);
     ctx.fillStyle = colour;
     ctx.textBaseline = 'middle';
-    ctx.fillText(text, x + 4 * unit, y + h / 2);
+    ctx.fillText(text, x + 5 * unit, y + h / 2);
     ctx.restore();
   }
 
@@ -513,6 +519,7 @@
 
   window.partfitDemo = {ready, state, benchmark, randomScene, loadUrl, detectSource};
 
+  window.addEventListener('resize', draw);
   buildExamples();
   showValues();
 })();

@@ -34,14 +34,20 @@ async function detectionAfter(page, action) {
   });
 }
 
-// The colour under the midpoints of the best object's wireframe edges, on the page's canvas.
+// For each edge of the best object's wireframe, the pixel nearest its colour (#4fd18b) within
+// a pixel of the edge's midpoint on the page's canvas, and how far from it that pixel is.
 function wireColours(page, points) {
   return page.evaluate((pts) => {
     const g = document.getElementById('view').getContext('2d');
     const edges = [[1, 2], [2, 3], [3, 4], [4, 5], [5, 6], [6, 1], [0, 1], [0, 3], [0, 5]];
     return edges.map(([a, b]) => {
       const x = Math.round((pts[a][0] + pts[b][0]) / 2 + 0.5), y = Math.round((pts[a][1] + pts[b][1]) / 2 + 0.5);
-      return [...g.getImageData(Math.max(0, x - 1), Math.max(0, y - 1), 1, 1).data];
+      const px = g.getImageData(x - 2, y - 2, 3, 3).data;
+      let best = Infinity;
+      for (let i = 0; i < px.length; i += 4) {
+        best = Math.min(best, Math.abs(px[i] - 0x4f) + Math.abs(px[i + 1] - 0xd1) + Math.abs(px[i + 2] - 0x8b));
+      }
+      return best;
     });
   }, points);
 }
@@ -72,10 +78,10 @@ test('the demo page detects, draws and reads files', {skip: !HAS_MODEL && `no de
     for (const stage of ['features', 'SVM', 'search']) assert.ok(first.timings.includes(stage), stage);
     assert.ok(maxGap < 250, `the page stalled for ${maxGap.toFixed(0)} ms during a detection`);
 
-    // The wireframe is on the canvas: the best cube's colour under its edges' midpoints.
-    const colours = await wireColours(page, first.objects[0].points);
-    const green = colours.filter(([r, g, b]) => Math.abs(r - 0x4f) + Math.abs(g - 0xd1) + Math.abs(b - 0x8b) < 60);
-    assert.ok(green.length >= 5, `wireframe colour at only ${green.length} of 9 edges: ${JSON.stringify(colours)}`);
+    // The wireframe is on the canvas: the best cube's colour at its edges' midpoints.
+    const distances = await wireColours(page, first.objects[0].points);
+    const drawn = distances.filter((d) => d < 40).length;
+    assert.ok(drawn >= 7, `the wireframe's colour at only ${drawn} of 9 edges: ${distances}`);
 
     // A picture through the file input.
     const file = path.join(WEB, 'examples', 'scene_00001.png');
