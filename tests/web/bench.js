@@ -1,8 +1,9 @@
 /*
  * WebAssembly benchmark figures for make bench, one "name value" a line: the demo's first
  * example scene detected natively (partfit detect), by the module under Node and in the page's
- * worker in headless Chromium, in one run; and frames per second of 320x240 frames through the
- * page's webcam path (grab, worker, draw).
+ * worker in headless Chromium, in one run and with the page's options (K = BENCH_K, default
+ * 16, else the defaults); and frames per second of 320x240 frames through the page's webcam
+ * path (grab, worker, draw).
  *   node tests/web/bench.js BUILD_DIR      (BUILD_DIR/web built; BENCH_RUNS, BENCH_FRAMES)
  */
 'use strict';
@@ -14,8 +15,9 @@ const {openDemo} = require('./browser.js');
 
 const build = path.resolve(process.argv[2] || 'build');
 const web = path.join(build, 'web');
-const runs = Number(process.env.BENCH_RUNS || 5);
-const frames = Number(process.env.BENCH_FRAMES || 20);
+const runs = Number(process.env.BENCH_RUNS || 3);
+const frames = Number(process.env.BENCH_FRAMES || 10);
+const K = Number(process.env.BENCH_K || 16);
 const image = path.join(web, 'examples', 'scene_00000.png');
 const model = path.join(web, 'cube.pfd');
 
@@ -29,7 +31,7 @@ async function main() {
   }
   // Natively: pf_detect's own total, once a run, all in one process.
   const native = execFileSync(path.join(build, 'partfit'), ['detect', '--model', model, '--json', '--quiet',
-    ...Array(runs).fill(image)], {encoding: 'utf8'}).trim().split('\n')
+    '-K', String(K), ...Array(runs).fill(image)], {encoding: 'utf8'}).trim().split('\n')
     .map((l) => JSON.parse(l).timing_ms.total);
 
   // Node: the whole JS call (copy in, detection, results out), after one warm-up call.
@@ -37,11 +39,11 @@ async function main() {
   const pf = await createPartfit();
   const det = pf.loadDetector(fs.readFileSync(model));
   const pixels = readPng(image);
-  det.detect(pixels);
+  det.detect(pixels, {maxCandidates: K});
   const node = [];
   for (let i = 0; i < runs; i++) {
     const t0 = performance.now();
-    det.detect(pixels);
+    det.detect(pixels, {maxCandidates: K});
     node.push(performance.now() - t0);
   }
   det.free();
@@ -50,6 +52,7 @@ async function main() {
   const demo = await openDemo(web);
   let browser, fps;
   try {
+    await demo.page.evaluate((k) => { document.getElementById('k').value = String(k); }, K);
     await demo.page.evaluate(() => window.partfitDemo.loadUrl('examples/scene_00000.png', 'bench'));
     const inPage = [];
     for (let i = 0; i < runs; i++) {

@@ -19,10 +19,11 @@ const TOOL = process.env.PARTFIT_TOOL ? path.resolve(process.env.PARTFIT_TOOL) :
 const MODEL = path.resolve(ROOT, process.env.PARTFIT_MODEL || 'models/cube.pfd');
 const {createPartfit, PartfitError} = require(path.join(BUILD, 'wasm/partfit.js'));
 
-// The demo's example scenes (make web renders the same seed) with the defaults, and QVGA ones
-// with options, passed to the tool and to detect() alike.
+// The demo's example scenes (make web renders the same seed) with the page's K (the search's
+// time grows steeply with K), and QVGA ones with other options, passed to the tool and to
+// detect() alike.
 const SCENES = [
-  {seed: 8, n: 3, width: 480, height: 360, cli: [], js: {}},
+  {seed: 8, n: 3, width: 480, height: 360, cli: ['-K', '16'], js: {maxCandidates: 16}},
   {seed: 21, n: 2, width: 320, height: 240, cli: ['-K', '16', '--max-missing', '2', '--min-size', '0.3'],
     js: {maxCandidates: 16, maxMissing: 2, minSize: 0.3}},
 ];
