@@ -261,7 +261,7 @@ EXPORT int pfw_heatmap_values(const pf_detections *r, float *out, size_t capacit
     const pf_image *h = r->heatmap;
     if (!h)
         return PF_ERR_NOT_FOUND;
-    if (h->width * h->height > capacity)
+    if (h->height != 0 && h->width > capacity / h->height)
         return PF_ERR_SIZE;
     for (size_t y = 0; y < h->height; y++)
         memcpy(out + y * h->width, h->data + y * h->stride, h->width * sizeof *out);
@@ -295,7 +295,7 @@ EXPORT int pfw_heatmap_rgba(const pf_detections *r, double lo, double hi, uint8_
         return PF_ERR_NOT_FOUND;
     if (!(hi > lo) || !isfinite(lo) || !isfinite(hi))
         return PF_ERR_ARG;
-    if (h->width * h->height > capacity / 4)
+    if (h->height != 0 && h->width > capacity / 4 / h->height)
         return PF_ERR_SIZE;
     uint8_t lut[256][4];
     for (int i = 0; i < 256; i++) {

@@ -465,12 +465,15 @@
   }
 
   // One frame through the worker and onto the page, as the webcam's loop and the benchmark do.
-  async function detectFrame(image, label) {
+  // wanted() tells, once the result is back, whether it should still be shown.
+  async function detectFrame(image, label, wanted = () => true) {
     const copy = new Uint8ClampedArray(image.data);
     const {result} = await request({type: 'detect', image: {data: copy, width: image.width,
       height: image.height}, opts: detectOptions()}, [copy.buffer]);
-    state.source = {image, label, truth: null};
-    showResult(result);
+    if (wanted()) {
+      state.source = {image, label, truth: null};
+      showResult(result);
+    }
     return result;
   }
 
@@ -480,7 +483,7 @@
     while (state.webcam === cam) {
       const {image} = pixelsOf(video, video.videoWidth, video.videoHeight, WEBCAM_WIDTH);
       try {
-        await detectFrame(image, 'the webcam');
+        await detectFrame(image, 'the webcam', () => state.webcam === cam);
       } catch (err) {
         reportError(err);
         stopWebcam();

@@ -40,7 +40,9 @@ async function openDemo(webDir, {timeout = 120000} = {}) {
       viewport: {width: 1280, height: 860},
       args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-background-networking',
         '--disable-component-update', '--disable-sync', '--no-first-run',
-        '--disable-dev-shm-usage'],
+        '--disable-dev-shm-usage',
+        // A generated camera picture for getUserMedia, and no permission prompt.
+        '--use-fake-device-for-media-stream', '--use-fake-ui-for-media-stream'],
       timeout,
     });
   } catch (err) {

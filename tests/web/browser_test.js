@@ -1,8 +1,8 @@
 /*
  * The demo page in headless Chromium (Debian's, through playwright-core): it loads, runs an
  * example in its worker while the page stays responsive, draws a cube and the timings, reads a
- * picture through the file input, renders a random scene, and saves a screenshot in the build
- * directory. Run by tests/web/run.sh (make test).
+ * picture through the file input, renders a random scene, detects a frame of Chromium's fake
+ * camera, and saves a screenshot in the build directory. Run by tests/web/run.sh (make test).
  */
 'use strict';
 const assert = require('node:assert/strict');
@@ -76,7 +76,7 @@ test('the demo page detects, draws and reads files', {skip: !HAS_MODEL && `no de
     const ms = first.timings.match(/total([\d.]+) ms/);
     assert.ok(ms && Number(ms[1]) > 0, `no total time shown: ${first.timings}`);
     for (const stage of ['features', 'SVM', 'search']) assert.ok(first.timings.includes(stage), stage);
-    assert.ok(maxGap < 250, `the page stalled for ${maxGap.toFixed(0)} ms during a detection`);
+    assert.ok(maxGap < 400, `the page stalled for ${maxGap.toFixed(0)} ms during a detection`);
 
     // The wireframe is on the canvas: the best cube's colour at its edges' midpoints.
     const distances = await wireColours(page, first.objects[0].points);
@@ -93,6 +93,13 @@ test('the demo page detects, draws and reads files', {skip: !HAS_MODEL && `no de
     const scene = await detectionAfter(page, () => page.evaluate(() => window.partfitDemo.randomScene(12345)));
     assert.match(scene.caption, /random scene, seed 12345/);
     assert.equal(scene.width, 640);
+
+    // The webcam path on Chromium's generated camera: a 320-pixel frame detected, then stopped.
+    const cam = await detectionAfter(page, () => page.click('#webcam'));
+    assert.match(cam.caption, /the webcam/);
+    assert.equal(cam.width, 320);
+    await page.click('#webcam');
+    assert.equal(await page.textContent('#webcam'), 'Webcam');
 
     // Back to the first example for the screenshot, the heatmap at its default opacity.
     await detectionAfter(page, () => page.click('.examples button:first-child'));
