@@ -714,8 +714,12 @@ PF_API enum pf_status pf_affine_fit(size_t dim, size_t m, const double *model,
  * point being missing (sigma^2 the geometric mean of the variances); so fits with different
  * numbers of missing points compare. A fit whose map turns the orientation triangle (model
  * points a, b, c) the other way than orientation_sign says is not an image of the model: its
- * score is -INFINITY. (For cubes: the triangle 0, 1, 2 is counter-clockwise on screen, sign -1,
- * which tells a view of the front vertex from its mirror image.)
+ * score is -INFINITY; likewise for each further rule in more_orientations. (For cubes: the
+ * triangle 0, 1, 2 is counter-clockwise on screen, sign -1, which tells a view of the front
+ * vertex from its mirror image; the triangles 0, 3, 4 and 0, 5, 6 likewise, so that the three
+ * edges from the front vertex point three ways - the front vertex inside the outline, as it is
+ * in every view that shows three faces - and no flat grid of points, such as a Rubik's cube's
+ * stickers, passes for a box.)
  *
  * The gauge. The model is defined only up to an affine map of its points (with the inverse map
  * folded into every A). Learned models are put in this gauge: centroid at the origin, second
@@ -731,6 +735,8 @@ PF_API enum pf_status pf_affine_fit(size_t dim, size_t m, const double *model,
  */
 typedef struct pf_shape pf_shape;
 
+#define PF_SHAPE_MAX_ORIENTATIONS 4
+
 typedef struct pf_shape_desc {
     char name[32];                   /* e.g. "cube"; NUL-terminated, printable, no spaces */
     size_t dim;                      /* 2 or 3 */
@@ -741,6 +747,8 @@ typedef struct pf_shape_desc {
     double missing_penalty;          /* mu >= 0 */
     int orientation[3];              /* three distinct model points */
     int orientation_sign;            /* -1 or +1: the required sign; 0 = none */
+    size_t n_more_orientations;      /* further rules of the same kind, all required */
+    int more_orientations[PF_SHAPE_MAX_ORIENTATIONS - 1][4]; /* points a, b, c, sign -1/+1 */
 } pf_shape_desc;
 
 /* A model from a description (checked: PF_ERR_ARG, PF_ERR_SIZE; the model points must not be
@@ -782,6 +790,7 @@ PF_API enum pf_status pf_shape_fit(const pf_shape *shape, const double *points,
  *     dim 3
  *     missing_penalty 1
  *     orientation 0 1 2 -1            triangle and sign (-1, 0, +1)
+ *     orientation 0 3 4 -1            optional further rules (up to 3), sign -1 or +1
  *     points 7                        then exactly that many lines:
  *     point X Y [Z] VARIANCE TYPE     (Z only when dim is 3)
  *

@@ -11,6 +11,11 @@
 
 #define MAGIC "partfit-detector 1"
 #define MAX_UPSCALE 4.0
+/* What a level accepts, in training sizes, and the least edge ratio of a cube (see plausible). */
+#define MIN_LEVEL_SIZE 0.55
+#define MAX_LEVEL_SIZE 1.8
+#define MIN_EDGE_RATIO 0.12
+#define MIN_EDGE_ANGLE 0.26 /* radians, 15 degrees */
 
 struct pf_detector {
     pf_feature_params feature_params;
@@ -534,6 +539,50 @@ static int compare_objects(const void *a, const void *b)
     return (p->level_scale > q->level_scale) - (p->level_scale < q->level_scale);
 }
 
+/* Whether an object found on a level can be what that level looks for. A level is scaled for
+ * objects of about the training size, so one much smaller or larger there is a coincidence of
+ * corners (a sticker grid inside a cube, corners of different things), and it belongs to
+ * another level if it is real. For cubes (7 points, the front vertex joined to 1, 3 and 5) a
+ * box seen with one edge nearly vanishing is a flat grid, not a box. */
+static int plausible(const pf_detection *det, size_t n_points, double train_size)
+{
+    double size = 0;
+    for (size_t i = 0; i < n_points; i++)
+        for (size_t j = i + 1; j < n_points; j++)
+            size = fmax(size, hypot(det->points[i][0] - det->points[j][0],
+                                    det->points[i][1] - det->points[j][1]));
+    if (size < MIN_LEVEL_SIZE * train_size || size > MAX_LEVEL_SIZE * train_size)
+        return 0;
+    if (n_points == 7) {
+        /* The front vertex's three edges (to corners 1, 3, 5): none nearly vanishing, and
+         * pointing three ways, each angle between neighbours below 180 degrees - the front
+         * vertex of a box with three faces showing lies inside its outline. */
+        double shortest = INFINITY, longest = 0, angle[3];
+        for (int k = 0; k < 3; k++) {
+            double ex = det->points[2 * k + 1][0] - det->points[0][0];
+            double ey = det->points[2 * k + 1][1] - det->points[0][1];
+            double e = hypot(ex, ey);
+            shortest = fmin(shortest, e);
+            longest = fmax(longest, e);
+            angle[k] = atan2(ey, ex);
+        }
+        if (shortest < MIN_EDGE_RATIO * longest)
+            return 0;
+        for (int a = 1; a < 3; a++) /* sort the three angles */
+            for (int b = a; b > 0 && angle[b - 1] > angle[b]; b--) {
+                double t = angle[b];
+                angle[b] = angle[b - 1];
+                angle[b - 1] = t;
+            }
+        const double pi = 3.14159265358979323846;
+        double gaps[3] = {angle[1] - angle[0], angle[2] - angle[1], 2 * pi + angle[0] - angle[2]};
+        for (int g = 0; g < 3; g++)
+            if (gaps[g] < MIN_EDGE_ANGLE || gaps[g] > pi - MIN_EDGE_ANGLE)
+                return 0;
+    }
+    return 1;
+}
+
 /* A search detection on a level, as an object in image pixels. */
 static void to_object(const pf_detection *det, const pf_shape *shape, double scale,
                       pf_object *o)
@@ -672,7 +721,11 @@ enum pf_status pf_detect(const pf_detector *d, const pf_image_view *view,
             sp.threshold = threshold;
             size_t n_det = 0;
             st = pf_search(d->shapes[s], cand, n_cand, &sp, dets, options->max_objects, &n_det, NULL);
+            pf_shape_desc sd;
+            pf_shape_describe(d->shapes[s], &sd);
             for (size_t k = 0; k < n_det && st == PF_OK; k++) {
+                if (!plausible(&dets[k], sd.n_points, d->train_size))
+                    continue;
                 if (n_objects == cap_objects) {
                     pf_object *grown = realloc(objects, 2 * cap_objects * sizeof *grown);
                     if (!grown) {

@@ -156,6 +156,20 @@ static enum pf_status check_desc(const pf_shape_desc *d)
             if (d->orientation[k] == d->orientation[l])
                 return PF_ERR_ARG;
     }
+    if (d->n_more_orientations > PF_SHAPE_MAX_ORIENTATIONS - 1)
+        return PF_ERR_ARG;
+    for (size_t r = 0; r < d->n_more_orientations; r++) {
+        const int *rule = d->more_orientations[r];
+        if (rule[3] != -1 && rule[3] != 1)
+            return PF_ERR_ARG;
+        for (int k = 0; k < 3; k++) {
+            if (rule[k] < 0 || (size_t)rule[k] >= d->n_points)
+                return PF_ERR_ARG;
+            for (int l = 0; l < k; l++)
+                if (rule[k] == rule[l])
+                    return PF_ERR_ARG;
+        }
+    }
     for (size_t j = 0; j < d->n_points; j++) {
         for (size_t a = 0; a < 3; a++)
             if (!isfinite(d->points[j][a]) || (a >= d->dim && d->points[j][a] != 0))
@@ -195,6 +209,8 @@ enum pf_status pf_shape_new(const pf_shape_desc *desc, pf_shape **out)
     s->missing_penalty = desc->missing_penalty;
     memcpy(s->orient, desc->orientation, sizeof s->orient);
     s->orient_sign = desc->orientation_sign;
+    s->n_more_orient = desc->n_more_orientations;
+    memcpy(s->more_orient, desc->more_orientations, sizeof s->more_orient);
     status = pf__search_tables(s);
     if (status != PF_OK) {
         free(s);
@@ -232,6 +248,8 @@ enum pf_status pf_shape_describe(const pf_shape *shape, pf_shape_desc *out)
     d.missing_penalty = shape->missing_penalty;
     memcpy(d.orientation, shape->orient, sizeof d.orientation);
     d.orientation_sign = shape->orient_sign;
+    d.n_more_orientations = shape->n_more_orient;
+    memcpy(d.more_orientations, shape->more_orient, sizeof d.more_orientations);
     *out = d;
     return PF_OK;
 }
@@ -335,6 +353,19 @@ static void cube_points(size_t dim, double x[7][3])
 
 static const int cube_types[7] = {0, 1, 2, 1, 2, 1, 2};
 
+void pf__cube_hull_rules(pf_shape_desc *d)
+{
+    /* With 0, 1, 2 (0, a, a + b) turned one way, 0, 3, 4 (0, b, b + c) and 0, 5, 6 (0, c, c + a)
+     * must turn the same way: then a, b and c point three ways around the front vertex. */
+    static const int rules[2][3] = {{0, 3, 4}, {0, 5, 6}};
+    d->n_more_orientations = 2;
+    for (int r = 0; r < 2; r++) {
+        for (int k = 0; k < 3; k++)
+            d->more_orientations[r][k] = rules[r][k];
+        d->more_orientations[r][3] = d->orientation_sign;
+    }
+}
+
 enum pf_status pf_shape_cube(size_t dim, pf_shape **out)
 {
     if (!out)
@@ -370,6 +401,7 @@ enum pf_status pf_shape_cube(size_t dim, pf_shape **out)
     d.orientation[1] = 1;
     d.orientation[2] = 2;
     d.orientation_sign = -1;
+    pf__cube_hull_rules(&d);
     enum pf_status status = pf_shape_desc_gauge(&d);
     if (status != PF_OK)
         return status;
@@ -388,7 +420,13 @@ static enum pf_status core_fit(const pf_shape *shape, const double (*z)[2],
     *orientation = pf__affine_orientation(f, shape->x[shape->orient[0]],
                                           shape->x[shape->orient[1]], shape->x[shape->orient[2]],
                                           NULL);
-    if (shape->orient_sign != 0 && *orientation != shape->orient_sign)
+    int turned_wrong = shape->orient_sign != 0 && *orientation != shape->orient_sign;
+    for (size_t r = 0; r < shape->n_more_orient && !turned_wrong; r++) {
+        const int *rule = shape->more_orient[r];
+        turned_wrong = pf__affine_orientation(f, shape->x[rule[0]], shape->x[rule[1]],
+                                              shape->x[rule[2]], NULL) != rule[3];
+    }
+    if (turned_wrong)
         *score = -INFINITY;
     else
         *score = shape->missing_penalty * ((double)f->n_observed - (double)shape->dim - 1) -

@@ -109,10 +109,16 @@ struct pf_shape {
     double missing_penalty;
     int orient[3];
     int orient_sign;             /* 0: any orientation */
+    size_t n_more_orient;        /* further rules, checked on every fit's score */
+    int more_orient[PF_SHAPE_MAX_ORIENTATIONS - 1][4];
     /* The search's tables (search.c), for m <= PF__TUPLE_MAX_M; else NULL. */
     pf__subset *subsets;         /* 2^m, by mask */
     pf__tuple *tuples;           /* m^(dim + 1), by the points' base-m digits */
 };
+
+/* The cube's rules beyond its first orientation triangle (0, 1, 2, whose sign must be set):
+ * the triangles 0, 3, 4 and 0, 5, 6 turned the same way (see partfit.h). */
+void pf__cube_hull_rules(pf_shape_desc *d);
 
 /* Fills the search's tables of a model whose other fields are set; PF_ERR_NOMEM. */
 enum pf_status pf__search_tables(pf_shape *shape);

@@ -138,7 +138,23 @@ static enum pf_status parse(const char *s, size_t len, pf_shape_desc *d)
     d->orientation[1] = (int)w;
     d->orientation[2] = (int)x;
     d->orientation_sign = (int)y;
-    if (!key_line(&r, "points", 1, &l) || !field_int(&l, 1, 1, PF_MAX_PARTS, &v))
+    /* Further orientation rules, then the points. */
+    for (;;) {
+        if (!next_line(&r, &l, &bad))
+            return PF_ERR_PARSE;
+        if (!field_is(&l, 0, "orientation"))
+            break;
+        if (l.n != 5 || d->n_more_orientations == PF_SHAPE_MAX_ORIENTATIONS - 1 ||
+            !field_int(&l, 1, 0, PF_MAX_PARTS - 1, &v) || !field_int(&l, 2, 0, PF_MAX_PARTS - 1, &w) ||
+            !field_int(&l, 3, 0, PF_MAX_PARTS - 1, &x) || !field_int(&l, 4, -1, 1, &y) || y == 0)
+            return PF_ERR_PARSE;
+        int *rule = d->more_orientations[d->n_more_orientations++];
+        rule[0] = (int)v;
+        rule[1] = (int)w;
+        rule[2] = (int)x;
+        rule[3] = (int)y;
+    }
+    if (!field_is(&l, 0, "points") || l.n != 2 || !field_int(&l, 1, 1, PF_MAX_PARTS, &v))
         return PF_ERR_PARSE;
     d->n_points = (size_t)v;
     for (size_t j = 0; j < d->n_points; j++) {
@@ -242,6 +258,11 @@ static void write_text(const pf_shape *shape, sink *s)
     for (int k = 0; k < 3; k++)
         put_int(s, shape->orient[k]);
     put_int(s, shape->orient_sign);
+    for (size_t r = 0; r < shape->n_more_orient; r++) {
+        put(s, "\norientation");
+        for (int k = 0; k < 4; k++)
+            put_int(s, shape->more_orient[r][k]);
+    }
     put(s, "\npoints");
     put_int(s, (long)shape->m);
     put(s, "\n");

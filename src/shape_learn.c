@@ -749,6 +749,16 @@ enum pf_status pf_shape_learn(const pf_object_annotation *examples, size_t n,
         negative += s < 0;
     }
     d.orientation_sign = positive >= 0.95 * (double)L.n ? 1 : negative >= 0.95 * (double)L.n ? -1 : 0;
+    /* The starting model's further rules carry over where the examples keep them too. */
+    for (size_t r = 0; init && r < init->n_more_orient; r++) {
+        const int *rule = init->more_orient[r];
+        size_t agree = 0;
+        for (size_t i = 0; i < L.n; i++)
+            agree += pf__affine_orientation(&L.ex[i].fit, L.x[rule[0]], L.x[rule[1]], L.x[rule[2]],
+                                            NULL) == rule[3];
+        if (agree >= 0.95 * (double)L.n)
+            memcpy(d.more_orientations[d.n_more_orientations++], rule, sizeof d.more_orientations[0]);
+    }
     status = pf_shape_new(&d, out);
     if (status == PF_OK && info) {
         info->iterations = it;

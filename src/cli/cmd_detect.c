@@ -23,6 +23,8 @@ static const char detect_usage[] =
     "  --threshold T        detection threshold on the search objective (default: the bundle's)\n"
     "  -K N                 candidates a pyramid level (default 30)\n"
     "  --max-missing N      corners a cube may miss (default 3)\n"
+    "  --beta B             weight of the corners' SVM margins against the shape score (default 1)\n"
+    "  --step N             heatmap grid step (default 2)\n"
     "  --min-size F --max-size F   cube sizes searched, over the image's shorter side\n"
     "                       (default 0.2 and 0.9)\n"
     "  --full               the full heatmap instead of the cascade\n"
@@ -180,6 +182,10 @@ int cmd_detect(int argc, char **argv)
             heatmap = argv[++i];
         } else if (v && !strcmp(a, "--threshold")) {
             opt.threshold = atof(argv[++i]);
+        } else if (v && !strcmp(a, "--beta")) {
+            opt.confidence_weight = atof(argv[++i]);
+        } else if (v && !strcmp(a, "--step")) {
+            opt.step = strtoul(argv[++i], NULL, 10);
         } else if (v && !strcmp(a, "-K")) {
             opt.max_candidates = strtoul(argv[++i], NULL, 10);
         } else if (v && !strcmp(a, "--max-missing")) {

@@ -242,6 +242,7 @@ size_t cli_dataset_views(const cli_dataset *d, pf_corner_image *out)
         out[i].avoid = it->points + 2 * it->n_corners;
         out[i].n_avoid = it->n_avoid;
         out[i].fresh = it->synthetic;
+        out[i].cube_size = it->cube_size;
     }
     return d->n;
 }

@@ -17,6 +17,7 @@ void pf_corner_sampling_default(pf_corner_sampling *s)
     s->neg_random = 40;
     s->neg_edge = 40;
     s->neg_near = 3;
+    s->neg_inside = 30;
     s->min_distance = 6;
     s->near_min = 3.5;
     s->near_max = 9;
@@ -224,6 +225,30 @@ static enum pf_status sample_one(const pf_features *bank, const pf_corner_image 
             st = set_add(set, map, (size_t)x, (size_t)y, -1);
             k++;
         }
+    /* Inside cubes: convex combinations of three corners close enough to be one cube's (a cube
+     * is convex, and its size is the largest distance between two of its corners). */
+    const double reach = 1.05 * im->cube_size;
+    for (size_t k = 0, tries = 0; im->n_corners >= 3 && reach > 0 && k < s->neg_inside &&
+                                  tries < 50 * s->neg_inside && st == PF_OK;
+         tries++) {
+        size_t a = (size_t)(uniform(rng) * (double)im->n_corners);
+        size_t b = (size_t)(uniform(rng) * (double)im->n_corners);
+        size_t c = (size_t)(uniform(rng) * (double)im->n_corners);
+        const double *p = im->corners;
+        if (a == b || b == c || a == c ||
+            hypot(p[2 * a] - p[2 * b], p[2 * a + 1] - p[2 * b + 1]) > reach ||
+            hypot(p[2 * a] - p[2 * c], p[2 * a + 1] - p[2 * c + 1]) > reach ||
+            hypot(p[2 * b] - p[2 * c], p[2 * b + 1] - p[2 * c + 1]) > reach)
+            continue;
+        double u = uniform(rng), v = uniform(rng), t = uniform(rng), sum = u + v + t;
+        double x = round((u * p[2 * a] + v * p[2 * b] + t * p[2 * c]) / sum);
+        double y = round((u * p[2 * a + 1] + v * p[2 * b + 1] + t * p[2 * c + 1]) / sum);
+        if (x < 0 || y < 0 || x >= (double)I->width || y >= (double)I->height ||
+            !far_from_parts(im, s->min_distance, x, y))
+            continue;
+        st = set_add(set, map, (size_t)x, (size_t)y, -1);
+        k++;
+    }
     free(mag);
     pf_image_free(gx);
     pf_image_free(gy);
@@ -309,7 +334,8 @@ enum pf_status pf_sample_image(const pf_features *bank, const pf_corner_image *i
         const size_t w = image->intensity->width, h = image->intensity->height;
         transform_points(image->corners, image->n_corners, w, h, v & 3, v >> 2, pts);
         transform_points(image->avoid, image->n_avoid, w, h, v & 3, v >> 2, pts + 2 * image->n_corners);
-        pf_corner_image ti = {t, pts, image->n_corners, pts + 2 * image->n_corners, image->n_avoid, 0};
+        pf_corner_image ti = {t, pts, image->n_corners, pts + 2 * image->n_corners, image->n_avoid,
+                              0, image->cube_size};
         st = sample_one(bank, &ti, sampling, &rng, set);
         pf_image_free(t);
     }

@@ -21,6 +21,7 @@ typedef struct pf_corner_image {
     const double *avoid;   /* 2 * n_avoid */
     size_t n_avoid;
     int fresh;             /* 1: a rendered scene, varied enough not to need augmenting */
+    double cube_size;      /* the median cube's size in pixels (0: unknown) */
 } pf_corner_image;
 
 typedef struct pf_corner_sampling {
@@ -28,6 +29,8 @@ typedef struct pf_corner_sampling {
     size_t neg_random;        /* random pixels an image; default 40 */
     size_t neg_edge;          /* pixels on strong gradients; default 40 */
     size_t neg_near;          /* near misses around each corner; default 3 */
+    size_t neg_inside;        /* points inside cubes (sticker corners, print: the corner-like
+                                 things that are not cube corners); default 30 */
     double min_distance;      /* negatives at least this far from any corner; default 6 */
     double near_min, near_max;/* the ring of near misses; default 3.5 .. 9 */
     int augment;              /* 1: each image also turned by 90, 180, 270 degrees and mirrored */
