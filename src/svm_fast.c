@@ -1,35 +1,74 @@
 /*
  * Fast-mode SVM inference: float32, dense batches.
  *
- * The SVs are kept as a float matrix in blocks of 16, feature-major within a block, with
- * their squared norms, so that for the RBF kernel |x - s|^2 = |x|^2 + |s|^2 - 2 x.s and the
- * whole cost is dot products: 4 inputs x 16 SVs of them at a time in 8 vector registers,
- * each step one broadcast input feature times two loads of 16 SV features. The SVs are
- * ordered by decreasing |coefficient| so that a prefix of them is the cascade's cheap first
- * stage. The exp() is a float polynomial, a few ulp from the true value.
+ * The cost is a matrix product, the inputs X (n x dim) times the SVs S^T (dim x l): for the
+ * RBF kernel |x - s|^2 = |x|^2 + |s|^2 - 2 x.s with the squared norms precomputed, and every
+ * other kernel is a function of x.s. So it is computed as a GEMM is:
+ *
+ *   - the SVs are packed at load time in blocks of FAST_BLOCK (32), feature-major within a
+ *     block ([block][feature][lane], 64-byte aligned), so that one vector load reads one
+ *     feature of many SVs; they are ordered by decreasing |coefficient| so that a prefix of
+ *     them is the cascade's cheap first stage;
+ *   - the micro-kernel keeps a tile of R inputs x one panel (two vectors of SVs) of dot
+ *     products in registers: each step over the features is two panel loads and R broadcast
+ *     input features times both, 2 R fused multiply-adds. When all features are summed it
+ *     turns the tile into kernel values and adds coefficient x kernel into one vector of
+ *     partial sums an input. For RBF that is 16 vector operations a vector of 16 or 8 SVs
+ *     (gamma folded into the norms, t = 2 gamma x.s - gamma (|x|^2 + |s|^2) one multiply-add,
+ *     then a float exp(), under 1 ulp) against dim multiply-adds for its dot products;
+ *   - a panel (32 SVs x dim, 35 kB at dim 277, at most) stays in L1 while every tile of a
+ *     chunk of up to FAST_CHUNK inputs (L2) passes by it, so the SV matrix is read from
+ *     memory once a chunk, and the next panel is prefetched meanwhile. A model's last few SVs
+ *     may take half a panel (one vector).
+ *
+ * Variants of the kernel body below, one per instruction set, share that layout; each model
+ * picks the widest this CPU runs when it is loaded (the tests can choose another):
+ *   avx512    x86-64 with AVX-512F: 16 floats a vector, tiles of 8 inputs x 32 SVs (16
+ *             accumulators);
+ *   avx2      x86-64 with AVX2 + FMA: 8 floats, 6 inputs x 16 SVs (12 of the 16 registers);
+ *   portable  any target, 16-byte vectors (SSE2, NEON, WebAssembly SIMD128 under
+ *             Emscripten), 4 inputs x 8 SVs (8 accumulators, so that a JIT mapping SIMD128
+ *             onto 16 x86 registers does not spill).
+ * Within a variant an input's value is the same whatever batch it comes in and wherever in
+ * the batch: every input goes through the same operations in the same order.
+ *
+ * Batches: from about 2 tiles (16 inputs with AVX-512) a call runs near full speed, and a
+ * heatmap row (100 - 700 inputs) is as good as larger batches (within a few percent);
+ * single inputs are several times slower an input, as the SVs are read for each call.
  */
-/* Fast mode may fuse multiply-adds (exact mode, in svm.c, must not): on x86-64 with GCC the
- * hot loop is also built for x86-64-v3 (AVX2 + FMA) and chosen at load time. */
-#if defined(__GNUC__) && !defined(__clang__)
+#ifndef FAST_VARIANT /* ---- the file proper (the variant body is at the end) ---------- */
+
+/* Fast mode may fuse multiply-adds (exact mode, in svm.c, must not). */
+#if defined(__clang__)
+#pragma clang fp contract(fast)
+#elif defined(__GNUC__)
 #pragma GCC optimize("fp-contract=fast")
-#endif
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && defined(__linux__) && \
-    __GNUC__ >= 12
-#define FAST_CLONES __attribute__((target_clones("arch=x86-64-v3", "default")))
-#else
-#define FAST_CLONES PF__CLONES /* older GCC: AVX2 without FMA */
 #endif
 
 #include <float.h>
 #include <math.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "svm.h"
 
-#ifndef TILE
-#define TILE 4 /* inputs a tile: 4 x 2 accumulators fit any target's registers */
+/* The x86-64 variants need GCC's or clang's target attributes (any OS: no ifunc). */
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__)) && !defined(__EMSCRIPTEN__)
+#define FAST_X86 1
+#include <immintrin.h>
+#else
+#define FAST_X86 0
 #endif
+#if defined(__wasm_simd128__)
+#include <wasm_simd128.h>
+#endif
+
+#define FAST_BLOCK 32  /* SVs a packed block: one AVX-512 panel, two AVX2, four portable */
+#define FAST_CHUNK 384 /* inputs sharing a pass over the SVs (a multiple of every tile) */
+
+typedef void fast_batch_fn(const struct pf__svm_fast *f, size_t n_use, const float *x,
+                           size_t n, size_t dim, float *dec);
 
 struct pf__svm_fast {
     size_t l, n_blocks, dim;  /* dim: features 1..dim are the matrix columns */
@@ -38,14 +77,15 @@ struct pf__svm_fast {
     enum pf_svm_kernel kernel;
     int degree;
     float gamma, coef0;
-    float *sv;                /* [n_blocks][dim][PF__SVM_BLOCK], in sorted order */
-    float *norm;              /* [n_blocks * PF__SVM_BLOCK]: |s|^2 */
+    float *sv;                /* [n_blocks][dim][FAST_BLOCK], in sorted order */
+    float *norm;              /* [n_blocks * FAST_BLOCK]: |s|^2 */
     float *coef;              /* single: [n_blocks * BLOCK]; multi: [n_blocks * BLOCK][rows] */
     size_t *cls;              /* multi: class of each sorted SV */
     size_t *pair_of;          /* multi: [class * rows + row] -> decision value index */
     size_t *order;            /* sorted position -> the model's SV index */
     float *rho;               /* n_dec */
     void *sv_alloc;
+    size_t variant;           /* index into variants[] */
 };
 
 void pf__svm_fast_free(struct pf__svm_fast *f)
@@ -89,6 +129,8 @@ static size_t class_of(const pf_svm_model *m, size_t i)
     return c;
 }
 
+static size_t best_variant(void);
+
 enum pf_status pf__svm_fast_new(const pf_svm_model *m, struct pf__svm_fast **out)
 {
     *out = NULL;
@@ -109,7 +151,7 @@ enum pf_status pf__svm_fast_new(const pf_svm_model *m, struct pf__svm_fast **out
     if (!f)
         return PF_ERR_NOMEM;
     f->l = l;
-    f->n_blocks = m->n_blocks;
+    f->n_blocks = (l + FAST_BLOCK - 1) / FAST_BLOCK;
     f->dim = (size_t)m->max_index;
     f->n_dec = classifier ? m->n_pairs : 1;
     f->rows = rows;
@@ -118,7 +160,8 @@ enum pf_status pf__svm_fast_new(const pf_svm_model *m, struct pf__svm_fast **out
     f->degree = m->degree;
     f->gamma = (float)m->gamma;
     f->coef0 = (float)m->coef0;
-    const size_t slots = f->n_blocks * PF__SVM_BLOCK;
+    f->variant = best_variant();
+    const size_t slots = f->n_blocks * FAST_BLOCK;
     size_t cells, bytes;
     struct ranked *rank = pf__malloc(l ? l : 1, sizeof *rank);
     f->order = pf__malloc(l ? l : 1, sizeof *f->order);
@@ -155,13 +198,13 @@ enum pf_status pf__svm_fast_new(const pf_svm_model *m, struct pf__svm_fast **out
     for (size_t s = 0; s < l; s++) {
         const size_t i = rank[s].index;
         f->order[s] = i;
-        float *column0 = f->sv + (s / PF__SVM_BLOCK) * f->dim * PF__SVM_BLOCK + s % PF__SVM_BLOCK;
+        float *column0 = f->sv + (s / FAST_BLOCK) * f->dim * FAST_BLOCK + s % FAST_BLOCK;
         double norm = 0;
         for (size_t k = m->sv_begin[i]; k < m->sv_begin[i + 1]; k++) {
             const float v = (float)m->nodes[k].value;
             norm += (double)v * v;
             if (m->nodes[k].index > 0) /* dense inputs have no feature 0 */
-                column0[(size_t)(m->nodes[k].index - 1) * PF__SVM_BLOCK] = v;
+                column0[(size_t)(m->nodes[k].index - 1) * FAST_BLOCK] = v;
         }
         f->norm[s] = norm <= FLT_MAX ? (float)norm : FLT_MAX;
         if (f->multi) {
@@ -188,188 +231,133 @@ enum pf_status pf__svm_fast_new(const pf_svm_model *m, struct pf__svm_fast **out
     return PF_OK;
 }
 
-/* ---- the kernels in float vectors --------------------------------------------------------- */
+/* ---- the variants ------------------------------------------------------------------------ */
 
-typedef float v8 __attribute__((vector_size(8 * sizeof(float))));
-typedef float v8_unaligned __attribute__((vector_size(8 * sizeof(float)), aligned(4), may_alias));
-typedef int v8i __attribute__((vector_size(8 * sizeof(int))));
-#define LOAD8(p) (*(const v8_unaligned *)(p))
 #define ALWAYS_INLINE static inline __attribute__((always_inline))
+#define FAST_CAT2(a, b) a##_##b
+#define FAST_CAT(a, b) FAST_CAT2(a, b)
 
-/* No helper below builds a vector from a scalar: GCC lowers such a constructor before it is
- * inlined into the AVX2 clone and makes a slow insert chain of it, while a scalar operand in
- * vector arithmetic becomes one broadcast. */
-
-/* Helpers pass vectors by pointer, never by value: GCC notes an ABI change for by-value
- * 32-byte vectors on targets without AVX, however inlined. */
-#define SELECT8(mask, a, b) ((v8)(((v8i)(a) & (mask)) | ((v8i)(b) & ~(mask))))
-#define SUM8(v) ((((v)[0] + (v)[4]) + ((v)[1] + (v)[5])) + (((v)[2] + (v)[6]) + ((v)[3] + (v)[7])))
-
-/* e^t in place: t = n ln2 + f with |f| <= ln2 / 2 (ln2 in two parts so n ln2 is nearly
- * exact), e^f by its Taylor series to degree 7 (truncation below 1e-8), 2^n from the exponent
- * bits. t is clamped to [-87, 88], where 2^n stays a normal float. */
-ALWAYS_INLINE void exp8(v8 *value)
+/* The multi-class scatter, shared: kernel values k[0 .. lanes) of the SVs from sorted
+ * position first into one input's decision values. */
+static void scatter_multi(const struct pf__svm_fast *f, size_t first, size_t lanes,
+                          const float *k, float *out)
 {
-    const v8 zero = {0};
-    v8 t = *value;
-    t = SELECT8(t < -87.0f, zero - 87.0f, t);
-    t = SELECT8(t > 88.0f, zero + 88.0f, t);
-    const float shifter = 12582912.0f; /* 1.5 * 2^23: adding it rounds to an integer */
-    const v8 n = (t * 1.44269504f + shifter) - shifter;
-    const v8 f = (t - n * 0.693359375f) + n * 2.12194440e-4f;
-    v8 p = f * (1.0f / 5040) + 1.0f / 720;
-    p = p * f + 1.0f / 120;
-    p = p * f + 1.0f / 24;
-    p = p * f + 1.0f / 6;
-    p = p * f + 0.5f;
-    p = p * f + 1.0f;
-    p = p * f + 1.0f;
-    const v8i bits = (__builtin_convertvector(n, v8i) + 127) << 23;
-    *value = p * (v8)bits;
-}
-
-/* libsvm's powi, lane by lane, in place. */
-ALWAYS_INLINE void powi8(v8 *value, int times)
-{
-    v8 tmp = *value, ret = tmp * 0.0f + 1.0f;
-    for (int t = times; t > 0; t /= 2) {
-        if (t % 2 == 1)
-            ret *= tmp;
-        tmp = tmp * tmp;
-    }
-    *value = ret;
-}
-
-/* Kernel values in place of the dot products (RBF also needs the norms). */
-ALWAYS_INLINE void kernel8(const struct pf__svm_fast *f, v8 *value, float x_norm,
-                           const float *s_norms)
-{
-    const v8 dot = *value;
-    switch (f->kernel) {
-    case PF_SVM_RBF: {
-        v8 d2 = (LOAD8(s_norms) + x_norm) - dot * 2.0f;
-        d2 = SELECT8(d2 < 0.0f, d2 * 0.0f, d2); /* cancellation can dip below 0 */
-        *value = d2 * -f->gamma;
-        exp8(value);
-        break;
-    }
-    case PF_SVM_POLY:
-        *value = dot * f->gamma + f->coef0;
-        powi8(value, f->degree);
-        break;
-    case PF_SVM_SIGMOID: {
-        v8 e = (dot * f->gamma + f->coef0) * 2.0f;
-        exp8(&e);
-        *value = 1.0f - 2.0f / (e + 1.0f); /* tanh */
-        break;
-    }
-    default:
-        break;
+    for (size_t lane = 0; lane < lanes; lane++) {
+        const size_t sv = first + lane;
+        const size_t *pairs = f->pair_of + f->cls[sv] * f->rows;
+        const float *coef = f->coef + sv * f->rows;
+        for (size_t q = 0; q < f->rows; q++)
+            out[pairs[q]] += coef[q] * k[lane];
     }
 }
 
-ALWAYS_INLINE float norm2(const float *x, size_t dim)
+/* portable: generic 16-byte vectors, min / max by compare and select (SIMD128: pmin / pmax,
+ * one instruction each) */
+#define FAST_VARIANT portable
+#define FAST_TARGET
+#define FAST_FLUSH 0x8000u /* MXCSR FTZ (any SSE CPU) */
+#define FAST_W 4
+#define FAST_R 4
+#define FAST_R_SMALL 4
+#if defined(__wasm_simd128__)
+#define FAST_MAX(a, b) ((vf)wasm_f32x4_pmax((v128_t)(a), (v128_t)(b)))
+#define FAST_MIN(a, b) ((vf)wasm_f32x4_pmin((v128_t)(a), (v128_t)(b)))
+#endif
+#include "svm_fast.c"
+
+#if FAST_X86
+#define FAST_VARIANT avx2
+#define FAST_TARGET __attribute__((target("avx2,fma")))
+#define FAST_FLUSH 0x8040u /* MXCSR FTZ and DAZ */
+#define FAST_W 8
+#define FAST_R 6
+#define FAST_R_SMALL 2
+#define FAST_MAX(a, b) ((vf)_mm256_max_ps((__m256)(a), (__m256)(b)))
+#define FAST_MIN(a, b) ((vf)_mm256_min_ps((__m256)(a), (__m256)(b)))
+#include "svm_fast.c"
+
+/* vscalefps: p 2^n in one instruction, and an underflow to 0 rather than a clamp at 2^-126 */
+#define FAST_VARIANT avx512
+#define FAST_TARGET __attribute__((target("avx512f,avx2,fma")))
+#define FAST_FLUSH 0x8040u
+#define FAST_W 16
+#define FAST_R 8
+#define FAST_R_SMALL 4
+#define FAST_MAX(a, b) ((vf)_mm512_max_ps((__m512)(a), (__m512)(b)))
+#define FAST_MIN(a, b) ((vf)_mm512_min_ps((__m512)(a), (__m512)(b)))
+#define FAST_SCALE2(p, n) ((vf)_mm512_scalef_ps((__m512)(p), (__m512)(n)))
+#include "svm_fast.c"
+
+static bool has_avx2(void)
 {
-    v8 a = {0}, b = {0};
-    size_t j = 0;
-    for (; j + 16 <= dim; j += 16) {
-        const v8 u = LOAD8(x + j), v = LOAD8(x + j + 8);
-        a += u * u;
-        b += v * v;
-    }
-    const v8 ab = a + b;
-    float s = SUM8(ab);
-    for (; j < dim; j++)
-        s += x[j] * x[j];
-    return s;
+    __builtin_cpu_init();
+    return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
 }
 
-/* Decision values of n inputs from the first n_use sorted SVs, TILE inputs at a time. */
-FAST_CLONES static void fast_batch(const struct pf__svm_fast *f, size_t n_use, const float *x,
-                                  size_t n, size_t dim, float *dec)
+static bool has_avx512(void)
 {
-    const size_t d = dim < f->dim ? dim : f->dim;
-    const size_t n_blocks = (n_use + PF__SVM_BLOCK - 1) / PF__SVM_BLOCK;
-    for (size_t i0 = 0; i0 < n; i0 += TILE) {
-        const size_t count = n - i0 < TILE ? n - i0 : TILE;
-        const float *row[TILE];
-        float x_norm[TILE];
-        for (size_t r = 0; r < TILE; r++) {
-            row[r] = x + (i0 + (r < count ? r : count - 1)) * dim; /* pad with a repeat */
-            x_norm[r] = norm2(row[r], dim);
-        }
-        if (f->multi)
-            for (size_t r = 0; r < count; r++)
-                for (size_t p = 0; p < f->n_dec; p++)
-                    dec[(i0 + r) * f->n_dec + p] = -f->rho[p];
-        v8 total[TILE][2];
-        for (size_t r = 0; r < TILE; r++)
-            total[r][0] = total[r][1] = (v8){0};
-        for (size_t b = 0; b < n_blocks; b++) {
-            const float *s = f->sv + b * f->dim * PF__SVM_BLOCK;
-            v8 acc[TILE][2];
-            for (size_t r = 0; r < TILE; r++)
-                acc[r][0] = acc[r][1] = (v8){0};
-            for (size_t j = 0; j < d; j++, s += PF__SVM_BLOCK) {
-                const v8 s0 = LOAD8(s), s1 = LOAD8(s + 8);
-                for (size_t r = 0; r < TILE; r++) {
-                    acc[r][0] += row[r][j] * s0;
-                    acc[r][1] += row[r][j] * s1;
-                }
-            }
-            const size_t lanes = n_use - b * PF__SVM_BLOCK < PF__SVM_BLOCK
-                                     ? n_use - b * PF__SVM_BLOCK : PF__SVM_BLOCK;
-            const float *norms = f->norm + b * PF__SVM_BLOCK;
-            if (!f->multi) {
-                float coef[PF__SVM_BLOCK] = {0};
-                memcpy(coef, f->coef + b * PF__SVM_BLOCK, lanes * sizeof(float));
-                for (size_t r = 0; r < TILE; r++)
-                    for (int h = 0; h < 2; h++) {
-                        kernel8(f, &acc[r][h], x_norm[r], norms + 8 * h);
-                        total[r][h] += LOAD8(coef + 8 * h) * acc[r][h];
-                    }
-                continue;
-            }
-            for (size_t r = 0; r < count; r++) {
-                float k[PF__SVM_BLOCK];
-                for (int h = 0; h < 2; h++) {
-                    kernel8(f, &acc[r][h], x_norm[r], norms + 8 * h);
-                    memcpy(k + 8 * h, &acc[r][h], sizeof acc[r][h]);
-                }
-                float *out = dec + (i0 + r) * f->n_dec;
-                for (size_t lane = 0; lane < lanes; lane++) {
-                    const size_t sv = b * PF__SVM_BLOCK + lane;
-                    const size_t *pairs = f->pair_of + f->cls[sv] * f->rows;
-                    const float *coef = f->coef + sv * f->rows;
-                    for (size_t q = 0; q < f->rows; q++)
-                        out[pairs[q]] += coef[q] * k[lane];
-                }
-            }
-        }
-        if (!f->multi)
-            for (size_t r = 0; r < count; r++) {
-                const v8 both = total[r][0] + total[r][1];
-                dec[(i0 + r) * f->n_dec] = SUM8(both) - f->rho[0];
-            }
-    }
+    __builtin_cpu_init();
+    return has_avx2() && __builtin_cpu_supports("avx512f");
+}
+#endif
+
+static bool always(void)
+{
+    return true;
 }
 
-/* Every value finite? (v - v is +0 for a finite v and NaN otherwise.) */
-static bool all_finite(const float *x, size_t count)
+/* Widest first: a model takes the first one this CPU runs. */
+static const struct {
+    const char *name;
+    fast_batch_fn *batch;
+    bool (*all_finite)(const float *x, size_t count);
+    bool (*usable)(void);
+} variants[] = {
+#if FAST_X86
+    {"avx512", fast_batch_avx512, all_finite_avx512, has_avx512},
+    {"avx2", fast_batch_avx2, all_finite_avx2, has_avx2},
+#endif
+    {"portable", fast_batch_portable, all_finite_portable, always},
+};
+#define N_VARIANTS (sizeof variants / sizeof variants[0])
+
+static size_t best_variant(void)
 {
-    v8i bad = {0};
-    size_t j = 0;
-    for (; j + 8 <= count; j += 8) {
-        const v8 v = LOAD8(x + j);
-        bad |= (v8i)(v - v);
-    }
-    int any = 0;
-    for (int h = 0; h < 8; h++)
-        any |= bad[h];
-    for (; j < count; j++)
-        any |= !isfinite(x[j]);
-    return !any;
+    size_t v = 0;
+    while (!variants[v].usable())
+        v++;
+    return v;
 }
+
+size_t pf__svm_fast_variant_count(void)
+{
+    return N_VARIANTS;
+}
+
+const char *pf__svm_fast_variant_name(size_t v)
+{
+    return v < N_VARIANTS ? variants[v].name : NULL;
+}
+
+bool pf__svm_fast_variant_usable(size_t v)
+{
+    return v < N_VARIANTS && variants[v].usable();
+}
+
+size_t pf__svm_fast_variant(const pf_svm_model *model)
+{
+    return model && model->fast ? model->fast->variant : N_VARIANTS;
+}
+
+bool pf__svm_fast_set_variant(pf_svm_model *model, size_t v)
+{
+    if (!model || !model->fast || !pf__svm_fast_variant_usable(v))
+        return false;
+    model->fast->variant = v;
+    return true;
+}
+
+/* ---- the API ------------------------------------------------------------------------------ */
 
 enum pf_status pf_svm_fast_decision_partial(const pf_svm_model *model, size_t n_sv,
                                             const float *x, size_t n, size_t dim, float *dec,
@@ -388,9 +376,9 @@ enum pf_status pf_svm_fast_decision_partial(const pf_svm_model *model, size_t n_
         return PF_ERR_SIZE;
     if (n == 0 || f->n_dec == 0)
         return PF_OK;
-    if (!all_finite(x, cells))
+    if (!variants[f->variant].all_finite(x, cells))
         return PF_ERR_ARG;
-    fast_batch(f, n_sv, x, n, dim, dec);
+    variants[f->variant].batch(f, n_sv, x, n, dim, dec);
     return PF_OK;
 }
 
@@ -460,3 +448,414 @@ enum pf_status pf_svm_fast_labels(const pf_svm_model *model, const float *dec, s
     free(votes);
     return PF_OK;
 }
+
+#else /* ---- the kernel body, once per variant --------------------------------------------- */
+
+/*
+ * Set before including: FAST_VARIANT (the name suffix), FAST_TARGET (a target attribute or
+ * nothing), FAST_W (floats a vector), FAST_R and FAST_R_SMALL (inputs a tile: the main tile
+ * and the one for a chunk's last few inputs), optionally FAST_MAX / FAST_MIN (of two vectors,
+ * lane by lane) and FAST_SCALE2 (p 2^n, n a vector of integral floats). A panel is two
+ * vectors, 2 FAST_W SVs; FAST_BLOCK is whole panels.
+ *
+ * Every helper carries the variant's target attribute, so that nothing is lowered for a
+ * narrower target before it is inlined (a vector built from a scalar, say, or a 64-byte
+ * vector split in two); vectors go to helpers by pointer (GCC's ABI notes otherwise).
+ */
+#define N(name) FAST_CAT(name, FAST_VARIANT)
+#define vf N(vf)
+#define vu N(vu)
+#define vi N(vi)
+#define INLINE FAST_TARGET ALWAYS_INLINE
+#define PANEL (2 * FAST_W)
+/* Loops over a tile's rows are unrolled, so that the accumulators stay in registers (clang
+ * otherwise keeps an array indexed by a loop variable in memory). */
+#if defined(__clang__)
+#define FAST_UNROLL _Pragma("clang loop unroll(full)")
+#else
+#define FAST_UNROLL _Pragma("GCC unroll 16")
+#endif
+#define LINE_FLOATS 16 /* a 64-byte cache line */
+#define LINES ((PANEL + LINE_FLOATS - 1) / LINE_FLOATS) /* lines a panel's feature row */
+
+typedef float vf __attribute__((vector_size(FAST_W * sizeof(float))));
+typedef unsigned vu __attribute__((vector_size(FAST_W * sizeof(unsigned))));
+typedef int vi __attribute__((vector_size(FAST_W * sizeof(int))));
+typedef float N(vf_unaligned) __attribute__((vector_size(FAST_W * sizeof(float)), aligned(4),
+                                             may_alias));
+
+#ifndef FAST_MAX
+#define FAST_SELECT(mask, a, b) ((vf)(((vi)(a) & (mask)) | ((vi)(b) & ~(mask))))
+#define FAST_MAX(a, b) FAST_SELECT((a) < (b), (b), (a))
+#define FAST_MIN(a, b) FAST_SELECT((a) < (b), (a), (b))
+#endif
+/* The smallest exponent e^t is taken at: where 2^n is still a normal float, or with
+ * FAST_SCALE2 far enough below that the result underflows to 0. */
+#ifdef FAST_SCALE2
+#define EXP_LO (-104.0f)
+#else
+#define EXP_LO (-87.33f)
+#endif
+#define EXP_HI 88.0f
+
+INLINE float N(sum)(const vf *v)
+{
+    float s[FAST_W];
+    memcpy(s, v, sizeof s);
+    for (int w = FAST_W / 2; w > 0; w /= 2)
+        for (int h = 0; h < w; h++)
+            s[h] += s[h + w];
+    return s[0];
+}
+
+/* e^t in place for t in [EXP_LO, EXP_HI]: t = n ln2 + r with |r| <= ln2 / 2 (ln2 in two
+ * parts, so n ln2 is nearly exact), e^r by a degree-6 polynomial fitted for the least
+ * largest relative error on that interval (2e-8; with float rounding under 1 ulp over the
+ * whole range), 2^n from the exponent bits. Adding 1.5 * 2^23 rounds t / ln2 to an integer n,
+ * which then sits in the low bits of the sum's representation: shifted into the exponent
+ * field they give 2^n directly. */
+INLINE void N(exp_in_range)(vf *value)
+{
+    const float shifter = 12582912.0f;
+    const vf t = *value;
+    const vf shifted = t * 1.44269504f + shifter;
+    const vf n = shifted - shifter;
+    const vf r = (t - n * 0.693359375f) + n * 2.12194440e-4f;
+    vf p = r * 1.383674215e-3f + 8.374898694e-3f;
+    p = p * r + 4.166823253e-2f;
+    p = p * r + 1.666641980e-1f;
+    p = p * r + 4.999999106e-1f;
+    p = p * r + 1.0f;
+    p = p * r + 1.0f;
+#ifdef FAST_SCALE2
+    (void)shifted;
+    *value = FAST_SCALE2(p, n);
+#else
+    const vu bits = ((vu)shifted << 23) + 0x3f800000u;
+    *value = p * (vf)bits;
+#endif
+}
+
+/* e^t in place, t clamped to [EXP_LO, EXP_HI]. */
+INLINE void N(exp)(vf *value)
+{
+    const vf zero = {0};
+    const vf t = FAST_MAX(*value, zero + EXP_LO);
+    *value = FAST_MIN(t, zero + EXP_HI);
+    N(exp_in_range)(value);
+}
+
+/* libsvm's powi, lane by lane, in place. */
+INLINE void N(powi)(vf *value, int times)
+{
+    vf tmp = *value, ret = tmp * 0.0f + 1.0f;
+    for (int t = times; t > 0; t /= 2) {
+        if (t % 2 == 1)
+            ret *= tmp;
+        tmp = tmp * tmp;
+    }
+    *value = ret;
+}
+
+/* Kernel values in place of the dot products (RBF also needs the norms), any kernel. */
+INLINE void N(kernel)(const struct pf__svm_fast *f, vf *value, float x_norm, const vf *s_norm)
+{
+    const vf dot = *value, zero = {0};
+    switch (f->kernel) {
+    case PF_SVM_RBF: {
+        vf d2 = (*s_norm + x_norm) - dot * 2.0f;
+        d2 = FAST_MAX(d2, zero); /* cancellation can dip below 0 */
+        *value = d2 * -f->gamma;
+        N(exp)(value);
+        break;
+    }
+    case PF_SVM_POLY:
+        *value = dot * f->gamma + f->coef0;
+        N(powi)(value, f->degree);
+        break;
+    case PF_SVM_SIGMOID: {
+        vf e = (dot * f->gamma + f->coef0) * 2.0f;
+        N(exp)(&e);
+        *value = 1.0f - 2.0f / (e + 1.0f); /* tanh */
+        break;
+    }
+    default:
+        break;
+    }
+}
+
+INLINE float N(norm2)(const float *x, size_t dim)
+{
+    vf a = {0}, b = {0};
+    size_t j = 0;
+    for (; j + PANEL <= dim; j += PANEL) {
+        const vf u = *(const N(vf_unaligned) *)(x + j);
+        const vf v = *(const N(vf_unaligned) *)(x + j + FAST_W);
+        a += u * u;
+        b += v * v;
+    }
+    if (j + FAST_W <= dim) {
+        const vf u = *(const N(vf_unaligned) *)(x + j);
+        a += u * u;
+        j += FAST_W;
+    }
+    const vf ab = a + b;
+    float s = N(sum)(&ab);
+    for (; j < dim; j++)
+        s += x[j] * x[j];
+    return s;
+}
+
+/* Every value finite? (v - v is +0 for a finite v and NaN otherwise.) */
+FAST_TARGET static bool N(all_finite)(const float *x, size_t count)
+{
+    vi bad = {0};
+    size_t j = 0;
+    for (; j + FAST_W <= count; j += FAST_W) {
+        const vf v = *(const N(vf_unaligned) *)(x + j);
+        bad |= (vi)(v - v);
+    }
+    int any = 0;
+    for (int h = 0; h < FAST_W; h++)
+        any |= bad[h];
+    for (; j < count; j++)
+        any |= !isfinite(x[j]);
+    return !any;
+}
+
+/* A batch's chunk of inputs. The RBF path (two-class or one-value models) folds gamma into
+ * the norms, so that t = -gamma |x - s|^2 is one multiply-add from the dot product:
+ * t = 2 gamma x.s + (-gamma |s|^2 + -gamma |x|^2), clamped to [lo, hi] (to <= 0 for gamma >= 0,
+ * as |x - s|^2 >= 0; cancellation could make it a hair above). */
+struct N(chunk) {
+    const struct pf__svm_fast *f;
+    const float *x;      /* the chunk's first input */
+    size_t dim, d;       /* the inputs' length; features used (<= the model's dim) */
+    const float *x_norm; /* |x|^2 an input; the RBF path: -gamma |x|^2 */
+    vf *tot;             /* single value: partial sums, a vector an input */
+    float *dec;          /* the chunk's first decision value */
+    float two_gamma, lo, hi;
+};
+
+/* What a panel pass over a chunk needs. */
+struct N(panel) {
+    const float *sv;     /* the panel's first feature: [feature * FAST_BLOCK + lane] */
+    size_t first;        /* sorted position of its first SV */
+    size_t lanes;        /* SVs in use, <= PANEL */
+    vf norm[2];          /* |s|^2; the RBF path: -gamma |s|^2 */
+    vf coef[2];          /* single value: coefficients, 0 beyond lanes */
+    vi live[2];          /* all ones in the lanes in use */
+};
+
+/* R inputs (first .. first + count of the chunk, the rest repeating the last) against one
+ * panel, or with P = 1 its first half (a model's last few SVs): the dot products in P R
+ * accumulators, then the kernel values into the partial sums (single value) or the decision
+ * values (several). ahead is prefetched a feature row at a time. */
+INLINE void N(tile)(const struct N(chunk) *ch, const struct N(panel) *pn, size_t first,
+                    size_t count, const int R, const int P, const bool rbf, const float *ahead)
+{
+    const float *row[FAST_R];
+    vf acc[FAST_R][2];
+    FAST_UNROLL
+    for (int r = 0; r < R; r++) {
+        row[r] = ch->x + (first + ((size_t)r < count ? (size_t)r : count - 1)) * ch->dim;
+        acc[r][0] = acc[r][1] = (vf){0};
+    }
+    const float *s = pn->sv;
+    for (size_t j = 0; j < ch->d; j++, s += FAST_BLOCK, ahead += FAST_BLOCK) {
+        __builtin_prefetch(ahead);
+        const vf s0 = *(const vf *)s;
+        if (P == 1) {
+            FAST_UNROLL
+            for (int r = 0; r < R; r++)
+                acc[r][0] += row[r][j] * s0;
+            continue;
+        }
+        const vf s1 = *(const vf *)(s + FAST_W);
+        FAST_UNROLL
+        for (int r = 0; r < R; r++) {
+            const float xr = row[r][j];
+            acc[r][0] += xr * s0;
+            acc[r][1] += xr * s1;
+        }
+    }
+    if (rbf) {
+        /* locals: the stores below could otherwise alias them */
+        const vf zero = {0}, lo = zero + ch->lo, hi = zero + ch->hi;
+        const vf norm0 = pn->norm[0], norm1 = pn->norm[1];
+        const vf coef0 = pn->coef[0], coef1 = pn->coef[1];
+        const float two_gamma = ch->two_gamma;
+        const float *x_norm = ch->x_norm;
+        vf *tot = ch->tot;
+        FAST_UNROLL
+        for (int r = 0; r < R; r++) {
+            if ((size_t)r >= count)
+                break;
+            const size_t i = first + (size_t)r;
+            vf t0 = acc[r][0] * two_gamma + (norm0 + x_norm[i]);
+            t0 = FAST_MIN(FAST_MAX(t0, lo), hi);
+            N(exp_in_range)(&t0);
+            if (P == 1) {
+                tot[i] += coef0 * t0;
+                continue;
+            }
+            vf t1 = acc[r][1] * two_gamma + (norm1 + x_norm[i]);
+            t1 = FAST_MIN(FAST_MAX(t1, lo), hi);
+            N(exp_in_range)(&t1);
+            tot[i] += coef0 * t0 + coef1 * t1;
+        }
+        return;
+    }
+    const struct pf__svm_fast *f = ch->f;
+    FAST_UNROLL
+    for (int r = 0; r < R; r++) {
+        if ((size_t)r >= count)
+            break;
+        const size_t i = first + (size_t)r;
+        FAST_UNROLL
+        for (int h = 0; h < P; h++) {
+            N(kernel)(f, &acc[r][h], ch->x_norm[i], &pn->norm[h]);
+            if (pn->lanes < PANEL) /* no inf x 0 from a padding lane (polynomial overflow) */
+                acc[r][h] = (vf)((vi)acc[r][h] & pn->live[h]);
+        }
+        if (!f->multi) {
+            vf sum = pn->coef[0] * acc[r][0];
+            if (P == 2)
+                sum += pn->coef[1] * acc[r][1];
+            ch->tot[i] += sum;
+            continue;
+        }
+        float k[PANEL];
+        memcpy(k, &acc[r][0], sizeof acc[r][0]);
+        memcpy(k + FAST_W, &acc[r][1], sizeof acc[r][1]);
+        scatter_multi(f, pn->first, pn->lanes, k, ch->dec + i * f->n_dec);
+    }
+}
+
+/* The tiles as functions of their own, so that nothing from the loops around them competes
+ * for registers with the accumulators. */
+typedef void N(tile_fn)(const struct N(chunk) *ch, const struct N(panel) *pn, size_t first,
+                        size_t count, const float *ahead);
+#define FAST_TILE(name, R, COUNT, P, RBF)                                                      \
+    FAST_TARGET __attribute__((noinline)) static void N(name)(                                 \
+        const struct N(chunk) *ch, const struct N(panel) *pn, size_t first, size_t count,     \
+        const float *ahead)                                                                    \
+    {                                                                                          \
+        (void)count;                                                                           \
+        N(tile)(ch, pn, first, COUNT, R, P, RBF, ahead);                                       \
+    }
+FAST_TILE(tile_any, FAST_R, FAST_R, 2, false)
+FAST_TILE(tile_any_few, FAST_R_SMALL, count, 2, false)
+FAST_TILE(tile_any_one, 1, 1, 2, false)
+FAST_TILE(tile_any_half, FAST_R, FAST_R, 1, false)
+FAST_TILE(tile_any_half_few, FAST_R_SMALL, count, 1, false)
+FAST_TILE(tile_any_half_one, 1, 1, 1, false)
+FAST_TILE(tile_rbf, FAST_R, FAST_R, 2, true)
+FAST_TILE(tile_rbf_few, FAST_R_SMALL, count, 2, true)
+FAST_TILE(tile_rbf_one, 1, 1, 2, true)
+FAST_TILE(tile_rbf_half, FAST_R, FAST_R, 1, true)
+FAST_TILE(tile_rbf_half_few, FAST_R_SMALL, count, 1, true)
+FAST_TILE(tile_rbf_half_one, 1, 1, 1, true)
+#undef FAST_TILE
+
+/* [rbf][half panel][tile: FAST_R inputs, up to FAST_R_SMALL, one] */
+static N(tile_fn) *const N(tiles)[2][2][3] = {
+    {{N(tile_any), N(tile_any_few), N(tile_any_one)},
+     {N(tile_any_half), N(tile_any_half_few), N(tile_any_half_one)}},
+    {{N(tile_rbf), N(tile_rbf_few), N(tile_rbf_one)},
+     {N(tile_rbf_half), N(tile_rbf_half_few), N(tile_rbf_half_one)}},
+};
+
+/* Decision values of n inputs from the first n_use sorted SVs: chunk by chunk, each panel of
+ * SVs against every tile of the chunk. */
+FAST_TARGET static void N(fast_batch)(const struct pf__svm_fast *f, size_t n_use,
+                                      const float *x, size_t n, size_t dim, float *dec)
+{
+#if FAST_X86
+    /* Results below FLT_MIN (kernel values of far SVs, their products) are flushed to 0 for
+     * the call: computed in full they take microcode assists, several times slower. */
+    const unsigned int csr = _mm_getcsr();
+    _mm_setcsr(csr | FAST_FLUSH);
+#endif
+    const size_t n_panels = (n_use + PANEL - 1) / PANEL;
+    const bool rbf = f->kernel == PF_SVM_RBF && !f->multi && fabsf(f->gamma) <= FLT_MAX / 4;
+    const float x_scale = rbf ? -f->gamma : 1.0f;
+    float x_norm[FAST_CHUNK];
+    vf tot[FAST_CHUNK];
+    struct N(chunk) ch = {f, x, dim, dim < f->dim ? dim : f->dim, x_norm, tot, dec,
+                          2 * f->gamma, f->gamma >= 0 ? EXP_LO : 0, f->gamma >= 0 ? 0 : EXP_HI};
+    for (size_t i0 = 0; i0 < n; i0 += FAST_CHUNK) {
+        const size_t c = n - i0 < FAST_CHUNK ? n - i0 : FAST_CHUNK;
+        ch.x = x + i0 * dim;
+        ch.dec = dec + i0 * f->n_dec;
+        for (size_t i = 0; i < c; i++) {
+            x_norm[i] = x_scale * N(norm2)(ch.x + i * dim, dim);
+            tot[i] = (vf){0};
+            if (f->multi)
+                for (size_t p = 0; p < f->n_dec; p++)
+                    ch.dec[i * f->n_dec + p] = -f->rho[p];
+        }
+        for (size_t q = 0; q < n_panels; q++) {
+            struct N(panel) pn;
+            pn.first = q * PANEL;
+            pn.lanes = n_use - pn.first < PANEL ? n_use - pn.first : PANEL;
+            pn.sv = f->sv + pn.first / FAST_BLOCK * f->dim * FAST_BLOCK + pn.first % FAST_BLOCK;
+            float coef[PANEL] = {0};
+            if (!f->multi)
+                memcpy(coef, f->coef + pn.first, pn.lanes * sizeof(float));
+            for (int h = 0; h < 2; h++) {
+                memcpy(&pn.coef[h], coef + h * FAST_W, sizeof pn.coef[h]);
+                memcpy(&pn.norm[h], f->norm + pn.first + h * FAST_W, sizeof pn.norm[h]);
+                pn.norm[h] *= x_scale;
+                for (int lane = 0; lane < FAST_W; lane++)
+                    pn.live[h][lane] = (size_t)(h * FAST_W + lane) < pn.lanes ? -1 : 0;
+            }
+            /* The next panel (or the first, for the next chunk) is fetched into cache while
+             * this one is in use: a line of each of its feature rows a tile, over its first
+             * tiles; later tiles prefetch their own rows, which are in L1 already. */
+            const size_t next = q + 1 < n_panels ? (q + 1) * PANEL : 0;
+            const float *ahead =
+                f->sv + next / FAST_BLOCK * f->dim * FAST_BLOCK + next % FAST_BLOCK;
+            N(tile_fn) *const *fn = N(tiles)[rbf][pn.lanes <= FAST_W];
+            size_t i = 0, t = 0;
+            for (; i + FAST_R <= c; i += FAST_R, t++)
+                fn[0](&ch, &pn, i, FAST_R, t < LINES ? ahead + t * LINE_FLOATS : pn.sv);
+            for (; i < c; t++) { /* the last few: a single one costs a quarter of four */
+                const size_t count = c - i < FAST_R_SMALL ? c - i : FAST_R_SMALL;
+                fn[count == 1 ? 2 : 1](&ch, &pn, i, count,
+                                       t < LINES ? ahead + t * LINE_FLOATS : pn.sv);
+                i += count;
+            }
+        }
+        if (!f->multi)
+            for (size_t i = 0; i < c; i++)
+                ch.dec[i] = N(sum)(&tot[i]) - f->rho[0];
+    }
+#if FAST_X86
+    _mm_setcsr(csr);
+#endif
+}
+
+#undef N
+#undef vf
+#undef vu
+#undef vi
+#undef INLINE
+#undef PANEL
+#undef FAST_UNROLL
+#undef LINE_FLOATS
+#undef LINES
+#undef EXP_LO
+#undef EXP_HI
+#undef FAST_SELECT
+#undef FAST_MAX
+#undef FAST_MIN
+#undef FAST_SCALE2
+#undef FAST_VARIANT
+#undef FAST_TARGET
+#undef FAST_FLUSH
+#undef FAST_W
+#undef FAST_R
+#undef FAST_R_SMALL
+
+#endif

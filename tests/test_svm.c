@@ -18,8 +18,12 @@
 #include <unistd.h>
 
 #include <libsvm/svm.h>
+#if defined(__x86_64__)
+#include <xmmintrin.h> /* _mm_getcsr */
+#endif
 
 #include "partfit.h"
+#include "svm.h" /* fast mode's kernel variants */
 
 #ifndef SVM_DATA_DIR
 #define SVM_DATA_DIR "tests/data/svm"
@@ -606,10 +610,13 @@ static void test_fast_matches_exact(void **state)
             save_and_load(trained, &m);
             svm_free_and_destroy_model(&trained);
             assert_true(m.info.fast_available);
-            /* inputs shorter and longer than the model's dimension, and odd batch sizes */
+            /* inputs shorter and longer than the model's dimension, and odd batch sizes;
+             * every kernel variant this CPU runs */
             for (size_t d = dim - 2; d <= dim + 2; d += 2) {
                 float *x = random_floats(37, d, 0);
-                compare_fast(&m, x, 37, d, &part);
+                for (size_t v = 0; v < pf__svm_fast_variant_count(); v++)
+                    if (pf__svm_fast_set_variant(m.pf, v))
+                        compare_fast(&m, x, 37, d, &part);
                 free(x);
             }
             release(&m);
@@ -622,8 +629,9 @@ static void test_fast_matches_exact(void **state)
         total.labels_compared += part.labels_compared;
         total.worst = part.worst > total.worst ? part.worst : total.worst;
     }
-    print_message("fast vs exact, all types and kernels: %zu decision values, %zu below "
-                  "1e-4 x scale, %zu labels equal, worst |fast - exact| = %.2g x scale\n",
+    print_message("fast vs exact, all types and kernels, every usable kernel variant: %zu "
+                  "decision values, %zu below 1e-4 x scale, %zu labels equal, worst "
+                  "|fast - exact| = %.2g x scale\n",
                   total.values, total.unclear, total.labels_compared, total.worst);
 }
 
@@ -651,12 +659,19 @@ static void test_fast_heatmap_case(void **state)
     save_and_load(trained, &m);
     svm_free_and_destroy_model(&trained);
     float *test = random_floats(n_test, dim, 1);
-    fast_report rep = {0};
-    compare_fast(&m, test, n_test, dim, &rep);
-    print_message("heatmap case (277-d unit vectors, RBF gamma 5, %zu SVs): %zu of %zu decision "
-                  "values below 1e-4 x scale, worst |fast - exact| = %.2g x scale\n",
-                  m.info.n_sv, rep.unclear, rep.values, rep.worst);
-    assert_int_equal(rep.labels_compared + rep.unclear, n_test);
+    const size_t chosen = pf__svm_fast_variant(m.pf);
+    for (size_t v = 0; v < pf__svm_fast_variant_count(); v++) {
+        if (!pf__svm_fast_set_variant(m.pf, v))
+            continue;
+        fast_report rep = {0};
+        compare_fast(&m, test, n_test, dim, &rep);
+        print_message("heatmap case (277-d unit vectors, RBF gamma 5, %zu SVs, %s): %zu of %zu "
+                      "decision values below 1e-4 x scale, worst |fast - exact| = %.2g x "
+                      "scale\n", m.info.n_sv, pf__svm_fast_variant_name(v), rep.unclear,
+                      rep.values, rep.worst);
+        assert_int_equal(rep.labels_compared + rep.unclear, n_test);
+    }
+    assert_true(pf__svm_fast_set_variant(m.pf, chosen));
 
     /* The cascade: a prefix of the SVs, and how far the rest can move the value. */
     float *full = malloc(n_test * sizeof *full), *part = malloc(n_test * sizeof *part);
@@ -695,6 +710,139 @@ static void test_fast_heatmap_case(void **state)
     free(pool);
     free(rows);
     free(y);
+}
+
+/* A two-class RBF model of n_sv unit SVs in libsvm's format, loaded by both. */
+static void rbf_model(size_t n_sv, size_t dim, double gamma, pair_of_models *m)
+{
+    float *sv = random_floats(n_sv, dim, 1);
+    strcpy(m->path, "/tmp/partfit_svm_XXXXXX");
+    int fd = mkstemp(m->path);
+    assert_true(fd >= 0);
+    FILE *f = fdopen(fd, "w");
+    assert_non_null(f);
+    fprintf(f, "svm_type c_svc\nkernel_type rbf\ngamma %g\nnr_class 2\ntotal_sv %zu\n"
+               "rho 0.125\nlabel 1 -1\nnr_sv %zu %zu\nSV\n", gamma, n_sv, n_sv / 2,
+            n_sv - n_sv / 2);
+    for (size_t i = 0; i < n_sv; i++) {
+        fprintf(f, "%.17g", (i < n_sv / 2 ? 1 : -1) * (0.05 + 2 * urand()));
+        for (size_t j = 0; j < dim; j++)
+            fprintf(f, " %zu:%.9g", j + 1, sv[i * dim + j]);
+        fprintf(f, "\n");
+    }
+    assert_int_equal(fclose(f), 0);
+    free(sv);
+    m->ref = svm_load_model(m->path);
+    assert_non_null(m->ref);
+    assert_int_equal(pf_svm_load_file(m->path, &m->pf), PF_OK);
+    assert_int_equal(pf_svm_get_info(m->pf, &m->info), PF_OK);
+}
+
+/* Fast mode's kernel variants (AVX-512, AVX2, portable: each one this CPU runs) against exact
+ * mode, on the heatmap's case with SV counts that leave partial panels of SVs, batches that
+ * span several chunks and end in partial tiles; an input's value must not depend on the batch
+ * it comes in, and prefixes (the cascade) must agree across variants. */
+static void test_fast_variants(void **state)
+{
+    (void)state;
+    const size_t dim = 277, n = 850; /* chunks of 384, 384, 82: a partial chunk, partial tiles */
+    /* panels of 32: 10 and a few, 1 and a half, a few; then kernel values of 1e-12 and far
+     * below (fast mode flushes those below FLT_MIN to 0) */
+    const size_t n_svs[] = {333, 40, 7, 100};
+    const double gammas[] = {5, 5, 5, 40};
+    const size_t count = pf__svm_fast_variant_count();
+    float *x = random_floats(n, dim, 1);
+    float *all = malloc(count * n * sizeof *all), *dec = malloc(n * sizeof *dec);
+    assert_non_null(all);
+    assert_non_null(dec);
+    size_t tested = 0;
+    for (size_t k = 0; k < sizeof n_svs / sizeof n_svs[0]; k++) {
+        pair_of_models m;
+        rbf_model(n_svs[k], dim, gammas[k], &m);
+        assert_true(m.info.fast_available);
+        /* a model takes the widest variant this CPU runs */
+        size_t widest = 0;
+        while (!pf__svm_fast_variant_usable(widest))
+            widest++;
+        assert_int_equal(pf__svm_fast_variant(m.pf), widest);
+        double coef_sum = fabs(m.ref->rho[0]);
+        for (int i = 0; i < m.ref->l; i++)
+            coef_sum += fabs(m.ref->sv_coef[0][i]);
+        for (size_t v = 0; v < count; v++) {
+            if (!pf__svm_fast_set_variant(m.pf, v)) {
+                if (k == 0)
+                    print_message("  variant %s: this CPU does not run it, not tested\n",
+                                  pf__svm_fast_variant_name(v));
+                continue;
+            }
+            assert_int_equal(pf__svm_fast_variant(m.pf), v);
+            fast_report rep = {0};
+            compare_fast(&m, x, n, dim, &rep);
+            print_message("  variant %-8s: %3zu SVs, gamma %3g: %zu values, %zu below 1e-4 x "
+                          "scale, worst |fast - exact| = %.2g x scale\n",
+                          pf__svm_fast_variant_name(v), m.info.n_sv, gammas[k], rep.values,
+                          rep.unclear, rep.worst);
+            tested += k == 0;
+            /* the same bits whatever the batch; the floating-point mode left as it was */
+            float *ref = all + v * n;
+#if defined(__x86_64__)
+            const unsigned int csr = _mm_getcsr();
+#endif
+            assert_int_equal(pf_svm_fast_decision(m.pf, x, n, dim, ref, n), PF_OK);
+#if defined(__x86_64__)
+            assert_int_equal(_mm_getcsr(), csr);
+#endif
+            const size_t batches[] = {1, 5, 13, 100, 193};
+            for (size_t b = 0; b < sizeof batches / sizeof batches[0]; b++) {
+                for (size_t i = 0; i < n; i += batches[b]) {
+                    const size_t len = n - i < batches[b] ? n - i : batches[b];
+                    assert_int_equal(pf_svm_fast_decision(m.pf, x + i * dim, len, dim, dec + i,
+                                                          len), PF_OK);
+                }
+                assert_memory_equal(dec, ref, n * sizeof *dec);
+            }
+            /* prefixes: within rounding of the first variant's, and within the bound */
+            const size_t prefixes[] = {0, 1, 15, 16, 17, 31, 32, 33, 48, n_svs[k] - 1};
+            float *full = ref;
+            for (size_t t = 0; t < sizeof prefixes / sizeof prefixes[0]; t++) {
+                const size_t p = prefixes[t] < n_svs[k] ? prefixes[t] : n_svs[k];
+                float *part = malloc(n * sizeof *part), *first = malloc(n * sizeof *first);
+                assert_non_null(part);
+                assert_non_null(first);
+                double bound;
+                assert_int_equal(pf_svm_fast_bound(m.pf, p, &bound), PF_OK);
+                assert_int_equal(pf_svm_fast_decision_partial(m.pf, p, x, n, dim, part, n),
+                                 PF_OK);
+                assert_true(pf__svm_fast_set_variant(m.pf, widest));
+                assert_int_equal(pf_svm_fast_decision_partial(m.pf, p, x, n, dim, first, n),
+                                 PF_OK);
+                assert_true(pf__svm_fast_set_variant(m.pf, v));
+                for (size_t i = 0; i < n; i++) {
+                    assert_true(fabs((double)part[i] - first[i]) <= 1e-5 * coef_sum);
+                    assert_true(fabs((double)full[i] - part[i]) <= bound + 1e-5 * coef_sum);
+                }
+                free(part);
+                free(first);
+            }
+        }
+        /* the variants agree with each other */
+        for (size_t v = 1; v < count; v++)
+            if (pf__svm_fast_variant_usable(v))
+                for (size_t i = 0; i < n; i++)
+                    assert_true(fabs((double)all[v * n + i] - all[widest * n + i]) <=
+                                1e-5 * coef_sum);
+        release(&m);
+    }
+    print_message("fast-mode kernel variants tested: %zu of %zu\n", tested, count);
+    assert_true(tested >= 1);
+    /* bad variant numbers change nothing */
+    assert_false(pf__svm_fast_set_variant(NULL, 0));
+    assert_null(pf__svm_fast_variant_name(count));
+    assert_false(pf__svm_fast_variant_usable(count));
+    assert_int_equal(pf__svm_fast_variant(NULL), count);
+    free(x);
+    free(all);
+    free(dec);
 }
 
 /* ---- the file format ------------------------------------------------------------------------ */
@@ -1227,6 +1375,7 @@ int main(void)
         cmocka_unit_test(test_exact_non_finite_input),
         cmocka_unit_test(test_fast_matches_exact),
         cmocka_unit_test(test_fast_heatmap_case),
+        cmocka_unit_test(test_fast_variants),
         cmocka_unit_test(test_format_337_one_class),
         cmocka_unit_test(test_format_hostile),
         cmocka_unit_test(test_format_truncated),
