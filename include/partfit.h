@@ -962,7 +962,8 @@ PF_API double pf_search_count(size_t m, size_t n, size_t max_missing);
  *     features <patch> <directions> <bands> <rings> <blur> magnitude|oriented
  *     train_size <pixels>                 cube size (longest corner distance) at training
  *     prefilter_threshold <margin>
- *     threshold <objective>               the default detection threshold
+ *     threshold <objective>               the default detection threshold (optional: the
+ *                                         search's default when absent)
  *     section corner_svm <bytes>          then exactly that many bytes: a libsvm model
  *     section prefilter_svm <bytes>       likewise (optional: no cascade without it)
  *     section shape <bytes>               a partfit-shape file; one or more
@@ -982,7 +983,7 @@ typedef struct pf_detector_desc {
     const pf_svm_model *prefilter;  /* may be NULL */
     double prefilter_threshold;
     double train_size;              /* pixels */
-    double threshold;
+    double threshold;               /* NAN: the search's default */
     size_t n_shapes;                /* 1..PF_DETECTOR_MAX_SHAPES */
     const pf_shape *shapes[PF_DETECTOR_MAX_SHAPES];
 } pf_detector_desc;

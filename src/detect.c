@@ -41,7 +41,7 @@ void pf_detector_free(pf_detector *d)
 /* The checks every way of making a detector shares, once its parts are in place. */
 static enum pf_status check_detector(pf_detector *d)
 {
-    if (!isfinite(d->prefilter_threshold) || !isfinite(d->threshold) ||
+    if (!isfinite(d->prefilter_threshold) || isinf(d->threshold) ||
         !isfinite(d->train_size) || d->train_size < 8 || d->train_size > 4096)
         return PF_ERR_ARG;
     if (d->n_shapes == 0 || d->n_shapes > PF_DETECTOR_MAX_SHAPES)
@@ -319,7 +319,7 @@ static enum pf_status parse_bundle(const char *data, size_t size, pf_detector *d
         if (*r.p != '\n' && *r.p != ' ' && *r.p != '\t' && *r.p != '\r')
             return PF_ERR_PARSE;
     if (!have_threshold)
-        d->threshold = 0;
+        d->threshold = NAN; /* the search's own default */
     return PF_OK;
 }
 
@@ -369,10 +369,12 @@ static enum pf_status write_bundle(const pf_detector *d, char *buf, size_t *len)
     const pf_feature_params *fp = &d->feature_params;
     int n = snprintf(head, sizeof head,
                      MAGIC "\nfeatures %d %d %d %d %.17g %s\ntrain_size %.17g\n"
-                           "prefilter_threshold %.17g\nthreshold %.17g\n",
+                           "prefilter_threshold %.17g\n",
                      fp->patch_size, fp->n_directions, fp->n_bands, fp->n_rings, fp->blur_sigma,
                      fp->kind == PF_FEAT_ORIENTED ? "oriented" : "magnitude", d->train_size,
-                     d->prefilter_threshold, d->threshold);
+                     d->prefilter_threshold);
+    if (n >= 0 && (size_t)n < sizeof head && !isnan(d->threshold))
+        n += snprintf(head + n, sizeof head - (size_t)n, "threshold %.17g\n", d->threshold);
     if (n < 0 || (size_t)n >= sizeof head)
         return PF_ERR_ARG;
     if (buf)
@@ -637,6 +639,7 @@ enum pf_status pf_detect(const pf_detector *d, const pf_image_view *view,
         free(res);
         return st;
     }
+    /* The caller's threshold, else the bundle's, else (NAN) the search's default. */
     const double threshold = isnan(options->threshold) ? d->threshold : options->threshold;
     const size_t patch = (size_t)d->feature_params.patch_size;
     const double shorter = (double)(gray->width < gray->height ? gray->width : gray->height);

@@ -284,6 +284,7 @@ int cmd_bundle(int argc, char **argv)
     memset(&desc, 0, sizeof desc);
     pf_feature_params_default(&desc.features);
     desc.train_size = 80;
+    desc.threshold = NAN; /* the search's default unless --threshold */
     const char *svm_path = NULL, *pre_path = NULL, *out = NULL, *shape_paths[PF_DETECTOR_MAX_SHAPES];
     size_t n_shapes = 0;
     int bad = 0;
