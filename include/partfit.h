@@ -895,7 +895,7 @@ PF_API enum pf_status pf_cube_canonicalize(pf_object_annotation *object);
  *       = beta * sum_{j observed} confidence(c(j))  +  mu (k - dim - 1)  -  chi2 / 2
  *
  * with score the shape score of the fit of the candidates' positions (pf_shape_fit; an
- * assignment whose fit fails, as degenerate, or whose orientation is wrong has none), k the
+ * assignment whose fit fails, as degenerate, whose orientation is wrong or whose scale is out of range has none), k the
  * observed points and beta = confidence_weight (1 for confidences that are log-odds). The
  * search returns the assignment of the largest F if F >= threshold, ties going to the smallest
  * vector (c(0), c(1), ...) with a missing point counted as larger than any index; then again on
@@ -907,12 +907,25 @@ PF_API enum pf_status pf_cube_canonicalize(pf_object_annotation *object);
  * further point to a disc around where the map puts it, with bounds that never discard an
  * assignment that could win.
  */
+struct pf_detection;
+
 typedef struct pf_search_params {
     size_t max_missing;        /* default 3 */
     double confidence_weight;  /* beta >= 0; default 1 */
     double threshold;          /* default NAN: 2 mu (two points' evidence beyond the dim + 1
                                   any map fits); -INFINITY: the best assignment whatever it is */
     int exhaustive;            /* default 0 */
+    double min_scale, max_scale; /* the fitted map's scale (mean of its two singular values,
+                                    image units per model unit) must lie in this range, else
+                                    the assignment has no fit; default 0, INFINITY. The
+                                    detector sets it from the pyramid level: a known object
+                                    size prunes most of the search */
+    /* Optional: the caller's test of an assignment (as the detection it would be); one it
+     * refuses (returns 0) has no fit, like one turned the wrong way. Called only for an
+     * assignment that would be the best so far; the search stays exact for the objective
+     * restricted to accepted assignments. Default NULL: every assignment is accepted. */
+    int (*accept)(const struct pf_detection *detection, void *user);
+    void *accept_user;
 } pf_search_params;
 
 typedef struct pf_detection {
@@ -1004,7 +1017,7 @@ PF_API enum pf_status pf_detector_describe(const pf_detector *detector, pf_detec
 typedef struct pf_detect_options {
     double min_size, max_size;  /* object sizes searched, over the shorter side; default 0.2, 0.9 */
     double level_ratio;         /* scale ratio between pyramid levels, > 1; default 1.6 */
-    size_t max_candidates;      /* K, candidates a level; default 30 */
+    size_t max_candidates;      /* K, candidates a level; default 15 (the search grows steeply with K) */
     double candidate_threshold; /* the least heatmap margin of a candidate; default -0.5 */
     double min_distance;        /* candidate suppression radius, level pixels; default 3 */
     size_t max_missing;         /* model points an object may miss; default 3 */
@@ -1016,6 +1029,10 @@ typedef struct pf_detect_options {
     int cascade;                /* 1 (default): the prefilter cascade; 0: the full heatmap */
     int exact;                  /* 1: exact-mode SVM (slow); default 0 */
     int keep_heatmap;           /* 1: return the heatmap of the level of the best object */
+    double min_rigidity;        /* 3D cube models: the least rigidity of the fitted camera, in
+                                   [0, 1] (1: a weak-perspective view of a cube; boxes of
+                                   other proportions and chance fits score lower); 0 accepts
+                                   any affine camera; default 0.7 */
 } pf_detect_options;
 
 PF_API void pf_detect_options_default(pf_detect_options *options);

@@ -14,7 +14,12 @@
 /* What a level accepts, in training sizes, and the least edge ratio of a cube (see plausible). */
 #define MIN_LEVEL_SIZE 0.55
 #define MAX_LEVEL_SIZE 1.8
+/* The search's scale range on a level, as map scale x model extent over the training size. */
+#define SEARCH_SIZE_MIN 0.5
+#define SEARCH_SIZE_MAX 2.4
 #define MIN_EDGE_RATIO 0.12
+/* Candidates this close to a level's edge (level pixels) are skipped: see pf_detect. */
+#define BORDER 4
 #define MIN_EDGE_ANGLE 0.26 /* radians, 15 degrees */
 
 struct pf_detector {
@@ -471,7 +476,7 @@ void pf_detect_options_default(pf_detect_options *o)
     o->min_size = 0.2;
     o->max_size = 0.9;
     o->level_ratio = 1.6;
-    o->max_candidates = 30;
+    o->max_candidates = 15;
     o->candidate_threshold = -0.5;
     o->min_distance = 3;
     o->max_missing = 3;
@@ -482,6 +487,7 @@ void pf_detect_options_default(pf_detect_options *o)
     o->cascade = 1;
     o->exact = 0;
     o->keep_heatmap = 0;
+    o->min_rigidity = 0.7;
 }
 
 void pf_detections_free(pf_detections *r)
@@ -501,7 +507,7 @@ static enum pf_status check_options(const pf_detect_options *o)
         o->max_candidates > 10000 || isnan(o->candidate_threshold) || !isfinite(o->min_distance) ||
         o->min_distance < 0 || !(o->confidence_weight >= 0) || !isfinite(o->confidence_weight) ||
         o->max_objects == 0 || o->max_objects > 1000 || o->max_missing > PF_MAX_PARTS ||
-        o->step == 0 || o->step > 8)
+        o->step == 0 || o->step > 8 || !(o->min_rigidity >= 0 && o->min_rigidity <= 1))
         return PF_ERR_ARG;
     return PF_OK;
 }
@@ -583,6 +589,77 @@ static int plausible(const pf_detection *det, size_t n_points, double train_size
                 return 0;
     }
     return 1;
+}
+
+/* The longest distance between two of a model's points, in model units. */
+static double model_extent(const pf_shape *shape)
+{
+    pf_shape_desc sd;
+    pf_shape_describe(shape, &sd);
+    double e = 0;
+    for (size_t i = 0; i < sd.n_points; i++)
+        for (size_t j = i + 1; j < sd.n_points; j++) {
+            double dx = sd.points[i][0] - sd.points[j][0], dy = sd.points[i][1] - sd.points[j][1];
+            double dz = sd.points[i][2] - sd.points[j][2];
+            e = fmax(e, sqrt(dx * dx + dy * dy + dz * dz));
+        }
+    return e;
+}
+
+/* What the search accepts on a level: plausible objects and, for a 3D cube model, maps a
+ * rigid camera could make. An affine camera also fits every parallelepiped (a sticker grid's
+ * sub-box, corners of unrelated things lined up); a weak-perspective camera maps the cube's
+ * three edge directions, orthonormal in space, to a 2 x 3 matrix with orthogonal rows of equal
+ * length. Rigidity is the ratio of that matrix's singular values: 1 for a cube under any
+ * rotation, lower for boxes of other proportions and for chance fits. */
+typedef struct level_check {
+    size_t n_points;
+    double train_size;
+    int has_frame;
+    double frame[3][3]; /* columns: the model's edges from the front vertex to 1, 3 and 5 */
+    double min_rigidity;
+} level_check;
+
+static void level_check_init(level_check *lc, const pf_shape *shape, double train_size,
+                             double min_rigidity)
+{
+    pf_shape_desc sd;
+    pf_shape_describe(shape, &sd);
+    memset(lc, 0, sizeof *lc);
+    lc->n_points = sd.n_points;
+    lc->train_size = train_size;
+    lc->min_rigidity = min_rigidity;
+    lc->has_frame = sd.dim == 3 && sd.n_points == 7 && min_rigidity > 0;
+    for (int a = 0; a < 3; a++)
+        for (int e = 0; e < 3; e++)
+            lc->frame[a][e] = sd.points[2 * e + 1][a] - sd.points[0][a];
+}
+
+/* The ratio of the singular values of the map's linear part times the cube's edge frame. */
+static double rigidity(const level_check *lc, const pf_affine_result *a)
+{
+    double N[2][3] = {{0}};
+    for (int r = 0; r < 2; r++)
+        for (int e = 0; e < 3; e++)
+            for (int k = 0; k < 3; k++)
+                N[r][e] += a->map[r][k] * lc->frame[k][e];
+    double p = 0, q = 0, c = 0;
+    for (int e = 0; e < 3; e++) {
+        p += N[0][e] * N[0][e];
+        q += N[0][e] * N[1][e];
+        c += N[1][e] * N[1][e];
+    }
+    double mid = 0.5 * (p + c), half = hypot(0.5 * (p - c), q);
+    double big = mid + half, small = mid - half;
+    return big > 0 && small > 0 ? sqrt(small / big) : 0;
+}
+
+static int level_accepts(const pf_detection *det, void *user)
+{
+    const level_check *lc = user;
+    if (!plausible(det, lc->n_points, lc->train_size))
+        return 0;
+    return !lc->has_frame || rigidity(lc, &det->fit.affine) >= lc->min_rigidity;
 }
 
 /* A search detection on a level, as an object in image pixels. */
@@ -693,9 +770,11 @@ enum pf_status pf_detect(const pf_detector *d, const pf_image_view *view,
         cp.max_candidates = options->max_candidates;
         cp.min_distance = options->min_distance / (double)options->step;
         cp.scale = (double)options->step;
-        /* The outermost pixels see a patch half outside the image: their margins are
-         * extrapolation, and a corner right on the edge is rare (cut cubes lose it). */
-        cp.border = (2 + options->step - 1) / options->step;
+        /* Pixels near the edge see a patch largely outside the image: their margins are
+         * extrapolation (on synthetic and real images alike the heatmap's strongest false
+         * peaks lie within a pixel or two of the frame), and a corner right on the edge is
+         * rare (cut cubes lose it). */
+        cp.border = (BORDER + options->step - 1) / options->step;
         size_t n_cand = 0;
         st = pf_heatmap_candidates(heat, &cp, cand, options->max_candidates, &n_cand);
         double t2 = pf__now_ms();
@@ -722,13 +801,22 @@ enum pf_status pf_detect(const pf_detector *d, const pf_image_view *view,
             sp.max_missing = options->max_missing;
             sp.confidence_weight = options->confidence_weight;
             sp.threshold = threshold;
+            /* The level looks for objects of about the training size: the map's scale times
+             * the model's extent (about 1.1-1.25 times the image size of a cube, whose
+             * longest visible diagonal is shorter than its space diagonal) within a margin
+             * of what plausible() accepts. The search prunes by it. */
+            double extent = model_extent(d->shapes[s]);
+            sp.min_scale = SEARCH_SIZE_MIN * d->train_size / extent;
+            sp.max_scale = SEARCH_SIZE_MAX * d->train_size / extent;
+            level_check lc;
+            level_check_init(&lc, d->shapes[s], d->train_size, options->min_rigidity);
+            sp.accept = level_accepts;
+            sp.accept_user = &lc;
             size_t n_det = 0;
             st = pf_search(d->shapes[s], cand, n_cand, &sp, dets, options->max_objects, &n_det, NULL);
             pf_shape_desc sd;
             pf_shape_describe(d->shapes[s], &sd);
             for (size_t k = 0; k < n_det && st == PF_OK; k++) {
-                if (!plausible(&dets[k], sd.n_points, d->train_size))
-                    continue;
                 if (n_objects == cap_objects) {
                     pf_object *grown = realloc(objects, 2 * cap_objects * sizeof *grown);
                     if (!grown) {

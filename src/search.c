@@ -82,6 +82,9 @@ typedef struct search {
     const pf_shape *shape;
     size_t dim, m, max_missing;
     double beta, mu, threshold, offset;
+    double min_scale, max_scale; /* the map's mean singular value must lie between */
+    int (*accept)(const pf_detection *, void *);
+    void *accept_user;
     double floor_F;      /* this pass looks only at assignments with F >= floor_F */
     size_t n;            /* active candidates, by rank */
     cand *c;
@@ -155,8 +158,9 @@ static bool evaluate(search *s, const int *assign, double *F, double *conf_sum)
     }
     s->fits++;
     s->leaves++;
-    if (pf__shape_score(s->shape, (const double(*)[2])z, obs, &score) != PF_OK ||
-        !isfinite(score))
+    double scale;
+    if (pf__shape_score(s->shape, (const double(*)[2])z, obs, &score, &scale) != PF_OK ||
+        !isfinite(score) || !(scale >= s->min_scale && scale <= s->max_scale))
         return false;
     *F = s->beta * conf + score;
     *conf_sum = conf;
@@ -173,6 +177,41 @@ static bool lex_less(const ptrdiff_t *a, const ptrdiff_t *b, size_t m)
     return false;
 }
 
+/* An assignment (ranks, or MISSING) as the caller sees it: candidates by their indices, a
+ * missing point where the fitted map puts it. */
+static void make_detection(const search *s, const int *assign, double F, double conf,
+                           pf_detection *det)
+{
+    memset(det, 0, sizeof *det);
+    det->objective = F;
+    det->confidence = conf;
+    double z[PF_MAX_PARTS][2];
+    unsigned char obs[PF_MAX_PARTS];
+    for (size_t j = 0; j < s->m; j++) {
+        obs[j] = assign[j] >= 0;
+        z[j][0] = obs[j] ? s->c[assign[j]].x : 0;
+        z[j][1] = obs[j] ? s->c[assign[j]].y : 0;
+    }
+    pf__shape_fit(s->shape, (const double(*)[2])z, obs, &det->fit); /* scored before */
+    const pf_affine_result *a = &det->fit.affine;
+    for (size_t j = 0; j < PF_MAX_PARTS; j++)
+        det->candidate[j] = -1;
+    for (size_t j = 0; j < s->m; j++) {
+        if (obs[j]) {
+            det->candidate[j] = (ptrdiff_t)s->c[assign[j]].index;
+            det->points[j][0] = z[j][0];
+            det->points[j][1] = z[j][1];
+        } else {
+            for (size_t row = 0; row < 2; row++) {
+                double v = a->map[row][s->dim];
+                for (size_t k = 0; k < s->dim; k++)
+                    v += a->map[row][k] * s->shape->x[j][k];
+                det->points[j][row] = v;
+            }
+        }
+    }
+}
+
 static void leaf(search *s, const int *assign)
 {
     double F, conf;
@@ -183,6 +222,14 @@ static void leaf(search *s, const int *assign)
         v[j] = assign[j] >= 0 ? (ptrdiff_t)s->c[assign[j]].index : -1;
     if (s->have_best && (F < s->best_F || (F == s->best_F && !lex_less(v, s->best, s->m))))
         return;
+    if (s->accept) {
+        /* Only for an assignment that would be the best: the caller's test is the costly
+         * part of a leaf, and refusing one changes no bound. */
+        pf_detection det;
+        make_detection(s, assign, F, conf, &det);
+        if (!s->accept(&det, s->accept_user))
+            return;
+    }
     s->have_best = true;
     s->best_F = F;
     memcpy(s->best, v, sizeof v);
@@ -322,6 +369,28 @@ static const pf__subset *subset_of(search *s, uint32_t mask, pf__subset *scratch
     }
     subset_fill(s->shape, mask, e);
     return e;
+}
+
+/* The scale range's part in the bounds (see the top): every completion that can still win has
+ * r + lambda delta^2 <= 2 Gamma scale^2 <= 2 Gamma max_scale^2 (scale^2 = sigma_1 sigma_2 is at
+ * most the mean singular value squared), and its mean singular value within delta of abar.
+ * Tightens *dmax and *smax; false when no completion can have a scale in range. */
+static bool scale_range_bounds(const search *s, double lambda, double gamma, double abar,
+                               double r, double *dmax, double *smax)
+{
+    if (isfinite(s->max_scale)) {
+        double cap2 = s->max_scale * s->max_scale * (1 + 1e-9);
+        double room = 2 * gamma * cap2 - r;
+        if (room < 0)
+            return false;
+        if (lambda > 0)
+            *dmax = fmin(*dmax, sqrt(room / lambda) * (1 + 1e-9));
+        *smax = fmin(*smax, cap2);
+    }
+    if (abar * (1 - 1e-9) - *dmax > s->max_scale * (1 + 1e-9) ||
+        abar * (1 + 1e-9) + *dmax < s->min_scale * (1 - 1e-9))
+        return false;
+    return true;
 }
 
 /* The partial fit of the observed points of a state: L, t, residual, mean singular value. */
@@ -492,6 +561,8 @@ again:
             dmax = (2 * gamma * abar + sqrt(disc)) / a;
             smax = (abar + dmax) * (abar + dmax);
         }
+        if (!scale_range_bounds(s, lambda, gamma, abar, r, &dmax, &smax))
+            return;
         if (s->shape->orient_sign != 0 && isfinite(dmax)) {
             pf__affine pa;
             memset(&pa, 0, sizeof pa);
@@ -888,10 +959,16 @@ static bool seed_check(search *s, const cand *z1, const double Zd[2][3], const p
     double fro2, prod = pf__map_area(d, (const double(*)[3])L, &fro2);
     double abar = 0.5 * sqrt(fro2 + 2 * prod) * (1 + 1e-12) + 1e-300;
     double gamma = ub - bound + tol, lambda = tp->lambda;
-    if (!(lambda > 2 * gamma))
+    double dmax = INFINITY, smax = INFINITY;
+    if (lambda > 2 * gamma) {
+        dmax = abar * (2 * gamma + sqrt(2 * gamma * lambda)) / (lambda - 2 * gamma);
+        smax = (abar + dmax) * (abar + dmax);
+    }
+    /* The seed's map interpolates its members: residual 0. */
+    if (!scale_range_bounds(s, lambda, gamma, abar, 0, &dmax, &smax))
+        return false;
+    if (!isfinite(smax))
         return true;
-    double kappa = (2 * gamma + sqrt(2 * gamma * lambda)) / (lambda - 2 * gamma);
-    double dmax = abar * kappa, smax = (abar + dmax) * (abar + dmax);
     if (s->shape->orient_sign != 0) {
         double B[2][2] = {{0}};
         for (size_t row = 0; row < 2; row++)
@@ -937,9 +1014,13 @@ static bool seed_check(search *s, const cand *z1, const double Zd[2][3], const p
             if (ub < bound - tol)
                 return false;
             gamma = ub - bound + tol;
-            kappa = (2 * gamma + sqrt(2 * gamma * lambda)) / (lambda - 2 * gamma);
-            dmax = abar * kappa;
-            smax = (abar + dmax) * (abar + dmax);
+            dmax = smax = INFINITY;
+            if (lambda > 2 * gamma) {
+                dmax = abar * (2 * gamma + sqrt(2 * gamma * lambda)) / (lambda - 2 * gamma);
+                smax = (abar + dmax) * (abar + dmax);
+            }
+            if (!scale_range_bounds(s, lambda, gamma, abar, 0, &dmax, &smax))
+                return false;
             budget = 2 * gamma * smax * (1 + 1e-9);
         }
     }
@@ -1219,6 +1300,10 @@ void pf_search_params_default(pf_search_params *params)
     params->confidence_weight = 1;
     params->threshold = NAN;
     params->exhaustive = 0;
+    params->min_scale = 0;
+    params->max_scale = INFINITY;
+    params->accept = NULL;
+    params->accept_user = NULL;
 }
 
 double pf_search_count(size_t m, size_t n, size_t max_missing)
@@ -1250,7 +1335,8 @@ enum pf_status pf_search(const pf_shape *shape, const pf_candidate *candidates, 
     if (capacity == 0 || n > MAX_CANDIDATES)
         return PF_ERR_SIZE;
     if (!(params->confidence_weight >= 0) || !isfinite(params->confidence_weight) ||
-        params->threshold == INFINITY ||
+        params->threshold == INFINITY || !(params->min_scale >= 0) ||
+        !(params->max_scale >= params->min_scale) || isinf(params->min_scale) ||
         (params->exhaustive != 0 && params->exhaustive != 1))
         return PF_ERR_ARG;
     for (size_t i = 0; i < n; i++)
@@ -1265,6 +1351,10 @@ enum pf_status pf_search(const pf_shape *shape, const pf_candidate *candidates, 
     s.m = shape->m;
     s.max_missing = params->max_missing < s.m ? params->max_missing : s.m;
     s.beta = params->confidence_weight;
+    s.min_scale = params->min_scale;
+    s.max_scale = params->max_scale;
+    s.accept = params->accept;
+    s.accept_user = params->accept_user;
     s.mu = shape->missing_penalty;
     s.offset = s.mu * ((double)s.m - (double)s.dim - 1);
     /* The default: two points beyond what any map fits, each fitting well. */
@@ -1364,37 +1454,10 @@ enum pf_status pf_search(const pf_shape *shape, const pf_candidate *candidates, 
         if (!s.have_best)
             break;
         pf_detection *det = &detections[found++];
-        memset(det, 0, sizeof *det);
-        det->objective = s.best_F;
-        det->confidence = s.best_conf;
-        {
-            double z[PF_MAX_PARTS][2];
-            unsigned char obs[PF_MAX_PARTS];
-            for (size_t j = 0; j < s.m; j++) {
-                obs[j] = s.best_assign[j] >= 0;
-                z[j][0] = obs[j] ? s.c[s.best_assign[j]].x : 0;
-                z[j][1] = obs[j] ? s.c[s.best_assign[j]].y : 0;
-            }
-            pf__shape_fit(shape, (const double(*)[2])z, obs, &det->fit); /* scored before */
-        }
-        const pf_affine_result *a = &det->fit.affine;
-        for (size_t j = 0; j < s.m; j++) {
-            det->candidate[j] = s.best[j];
-            if (s.best[j] >= 0) {
-                det->points[j][0] = candidates[s.best[j]].x;
-                det->points[j][1] = candidates[s.best[j]].y;
+        make_detection(&s, s.best_assign, s.best_F, s.best_conf, det);
+        for (size_t j = 0; j < s.m; j++)
+            if (s.best[j] >= 0)
                 taken[s.best[j]] = 1;
-            } else {
-                for (size_t row = 0; row < 2; row++) {
-                    double v = a->map[row][s.dim];
-                    for (size_t k = 0; k < s.dim; k++)
-                        v += a->map[row][k] * shape->x[j][k];
-                    det->points[j][row] = v;
-                }
-            }
-        }
-        for (size_t j = s.m; j < PF_MAX_PARTS; j++)
-            det->candidate[j] = -1;
     }
     *n_detections = found;
     if (stats) {

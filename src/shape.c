@@ -435,11 +435,14 @@ static enum pf_status core_fit(const pf_shape *shape, const double (*z)[2],
 }
 
 enum pf_status pf__shape_score(const pf_shape *shape, const double (*z)[2],
-                               const unsigned char *observed, double *score)
+                               const unsigned char *observed, double *score, double *mean_sv)
 {
     pf__affine f;
     int orientation;
-    return core_fit(shape, z, observed, &f, &orientation, score);
+    enum pf_status status = core_fit(shape, z, observed, &f, &orientation, score);
+    if (status == PF_OK && mean_sv)
+        *mean_sv = 0.5 * (f.sv[0] + f.sv[1]);
+    return status;
 }
 
 enum pf_status pf__shape_fit(const pf_shape *shape, const double (*z)[2],

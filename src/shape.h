@@ -124,10 +124,11 @@ void pf__cube_hull_rules(pf_shape_desc *d);
 enum pf_status pf__search_tables(pf_shape *shape);
 
 /* The fit of a model (pf_shape_fit without the checks), and its score alone, computed by the
- * same arithmetic (the search ranks by the one and reports the other). */
+ * same arithmetic (the search ranks by the one and reports the other); mean_sv (may be NULL)
+ * gets the mean of the fitted map's two singular values, its scale. */
 enum pf_status pf__shape_fit(const pf_shape *shape, const double (*z)[2],
                              const unsigned char *observed, pf_shape_result *out);
 enum pf_status pf__shape_score(const pf_shape *shape, const double (*z)[2],
-                               const unsigned char *observed, double *score);
+                               const unsigned char *observed, double *score, double *mean_sv);
 
 #endif

@@ -176,6 +176,88 @@ static void test_part_types(void **state)
     compare(2, 150, 9, true);
 }
 
+static int refuse_odd_front(const pf_detection *det, void *user)
+{
+    int *calls = user;
+    ++*calls;
+    return det->candidate[0] < 0 || det->candidate[0] % 2 == 0;
+}
+
+/* The scale range and the caller's test restrict the objective's domain; the branch and bound
+ * still finds what brute force over that domain finds, and everything it returns is inside. */
+static void test_scale_range_and_accept(void **state)
+{
+    (void)state;
+    for (size_t dim = 2; dim <= 3; dim++) {
+        pf_shape *shape;
+        assert_int_equal(pf_shape_cube(dim, &shape), PF_OK);
+        pf_shape_desc d;
+        pf_shape_describe(shape, &d);
+        int changed = 0, instances = dim == 2 ? 200 : 80;
+        for (int t = 0; t < instances; t++) {
+            size_t n = 5 + (size_t)(urand() * (dim == 2 ? 4 : 3));
+            pf_candidate c[16];
+            int truth[16];
+            instance(&d, n, (int)(urand() * 3), 0.01 + 0.03 * urand(), c, truth, false);
+            pf_search_params p;
+            pf_search_params_default(&p);
+            p.threshold = -INFINITY;
+            pf_detection free_best;
+            size_t n_free;
+            assert_int_equal(pf_search(shape, c, n, &p, &free_best, 1, &n_free, NULL), PF_OK);
+            if (n_free == 0)
+                continue;
+            double scale = 0.5 * (free_best.fit.affine.singular[0] + free_best.fit.affine.singular[1]);
+            p.min_scale = scale * (0.5 + 0.7 * urand());
+            p.max_scale = p.min_scale * (1 + 1.5 * urand());
+            int calls = 0;
+            if (t % 2) {
+                p.accept = refuse_odd_front;
+                p.accept_user = &calls;
+            }
+            pf_detection brute[2], fast[2];
+            size_t nb, nf;
+            p.exhaustive = 1;
+            assert_int_equal(pf_search(shape, c, n, &p, brute, 2, &nb, NULL), PF_OK);
+            p.exhaustive = 0;
+            assert_int_equal(pf_search(shape, c, n, &p, fast, 2, &nf, NULL), PF_OK);
+            assert_int_equal(nb, nf);
+            if (t % 2)
+                assert_true(calls > 0);
+            for (size_t k = 0; k < nb; k++) {
+                assert_true(fabs(brute[k].objective - fast[k].objective) <=
+                            1e-9 * (1 + fabs(brute[k].objective)));
+                const pf_affine_result *a = &fast[k].fit.affine;
+                double s = 0.5 * (a->singular[0] + a->singular[1]);
+                assert_true(s >= p.min_scale * (1 - 1e-9) && s <= p.max_scale * (1 + 1e-9));
+                if (t % 2)
+                    assert_true(fast[k].candidate[0] < 0 || fast[k].candidate[0] % 2 == 0);
+                if (!same_assignment(&brute[k], &fast[k], 7))
+                    break; /* a tie: what follows may differ */
+            }
+            changed += nb == 0 || !same_assignment(&brute[0], &free_best, 7);
+        }
+        /* The restrictions bite: many instances lose their unrestricted best. */
+        print_message("      dim %zu: %d of %d instances changed by the restrictions\n", dim,
+                      changed, instances);
+        assert_true(changed > instances / 10);
+        pf_search_params p;
+        pf_search_params_default(&p);
+        pf_detection det;
+        size_t nd;
+        pf_candidate one = {0, 0, 1, -1};
+        p.min_scale = 2;
+        p.max_scale = 1;
+        assert_int_equal(pf_search(shape, &one, 1, &p, &det, 1, &nd, NULL), PF_ERR_ARG);
+        p.min_scale = NAN;
+        p.max_scale = 1;
+        assert_int_equal(pf_search(shape, &one, 1, &p, &det, 1, &nd, NULL), PF_ERR_ARG);
+        p.min_scale = -1;
+        assert_int_equal(pf_search(shape, &one, 1, &p, &det, 1, &nd, NULL), PF_ERR_ARG);
+        pf_shape_free(shape);
+    }
+}
+
 /* The same object after moving all the candidates by a similarity. */
 static void test_invariance(void **state)
 {
@@ -413,7 +495,9 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_fast_equals_brute_2d), cmocka_unit_test(test_fast_equals_brute_3d),
-        cmocka_unit_test(test_part_types),           cmocka_unit_test(test_invariance),
+        cmocka_unit_test(test_part_types),
+        cmocka_unit_test(test_scale_range_and_accept),
+        cmocka_unit_test(test_invariance),
         cmocka_unit_test(test_two_objects),          cmocka_unit_test(test_deterministic),
         cmocka_unit_test(test_count),                cmocka_unit_test(test_bad_input),
     };

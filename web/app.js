@@ -15,9 +15,9 @@
   ];
   // Larger pictures are scaled down first: detection time grows with the pixels.
   const MAX_SIDE = 960;
-  // The page's K is below the library's default (30): the exact search's time grows steeply
+  // The page's K is below the library's default (15): the exact search's time grows steeply
   // with K, and a page should answer in a second or two.
-  const PAGE_K = 16;
+  const PAGE_K = 12;
   const WEBCAM_WIDTH = 320;
   // The wireframe: the outline 1..6 and the front vertex 0 joined to 1, 3 and 5.
   const CUBE_EDGES = [[1, 2], [2, 3], [3, 4], [4, 5], [5, 6], [6, 1], [0, 1], [0, 3], [0, 5]];

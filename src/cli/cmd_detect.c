@@ -21,7 +21,7 @@ static const char detect_usage[] =
     "  --heatmap OUT.png    the corner heatmap of the level that found the best cube\n"
     "                       (with several images, %d in either name is the image's number)\n"
     "  --threshold T        detection threshold on the search objective (default: the bundle's)\n"
-    "  -K N                 candidates a pyramid level (default 30)\n"
+    "  -K N                 candidates a pyramid level (default 15)\n"
     "  --max-missing N      corners a cube may miss (default 3)\n"
     "  --beta B             weight of the corners' SVM margins against the shape score (default 1)\n"
     "  --step N             heatmap grid step (default 2)\n"

@@ -23,9 +23,9 @@ const {createPartfit, PartfitError} = require(path.join(BUILD, 'wasm/partfit.js'
 // time grows steeply with K), and QVGA ones with other options, passed to the tool and to
 // detect() alike.
 const SCENES = [
-  {seed: 2, n: 3, width: 480, height: 360, cli: ['-K', '16'], js: {maxCandidates: 16}},
-  {seed: 21, n: 2, width: 320, height: 240, cli: ['-K', '16', '--max-missing', '2', '--min-size', '0.3'],
-    js: {maxCandidates: 16, maxMissing: 2, minSize: 0.3}},
+  {seed: 2, n: 3, width: 480, height: 360, cli: ['-K', '12'], js: {maxCandidates: 12}},
+  {seed: 21, n: 2, width: 320, height: 240, cli: ['-K', '12', '--max-missing', '2', '--min-size', '0.3'],
+    js: {maxCandidates: 12, maxMissing: 2, minSize: 0.3}},
 ];
 
 const tmp = fs.mkdtempSync(path.join(os.tmpdir(), 'partfit-wasm-'));
