@@ -895,8 +895,9 @@ PF_API enum pf_status pf_cube_canonicalize(pf_object_annotation *object);
  *       = beta * sum_{j observed} confidence(c(j))  +  mu (k - dim - 1)  -  chi2 / 2
  *
  * with score the shape score of the fit of the candidates' positions (pf_shape_fit; an
- * assignment whose fit fails, as degenerate, whose orientation is wrong or whose scale is out of range has none), k the
- * observed points and beta = confidence_weight (1 for confidences that are log-odds). The
+ * assignment whose fit fails (degenerate), is turned the wrong way, has a scale out of range or
+ * is refused by the caller's accept() has none), k the observed points and beta =
+ * confidence_weight (1 for confidences that are log-odds). The
  * search returns the assignment of the largest F if F >= threshold, ties going to the smallest
  * vector (c(0), c(1), ...) with a missing point counted as larger than any index; then again on
  * the candidates not yet used, up to capacity detections.

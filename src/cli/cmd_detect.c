@@ -25,6 +25,8 @@ static const char detect_usage[] =
     "  --max-missing N      corners a cube may miss (default 3)\n"
     "  --beta B             weight of the corners' SVM margins against the shape score (default 1)\n"
     "  --step N             heatmap grid step (default 2)\n"
+    "  --min-rigidity R     least rigidity of a cube's fitted camera, 0..1 (default 0.7;\n"
+    "                       0 accepts any affine camera, for boxes of other proportions)\n"
     "  --min-size F --max-size F   cube sizes searched, over the image's shorter side\n"
     "                       (default 0.2 and 0.9)\n"
     "  --full               the full heatmap instead of the cascade\n"
@@ -184,6 +186,8 @@ int cmd_detect(int argc, char **argv)
             opt.threshold = atof(argv[++i]);
         } else if (v && !strcmp(a, "--beta")) {
             opt.confidence_weight = atof(argv[++i]);
+        } else if (v && !strcmp(a, "--min-rigidity")) {
+            opt.min_rigidity = atof(argv[++i]);
         } else if (v && !strcmp(a, "--step")) {
             opt.step = strtoul(argv[++i], NULL, 10);
         } else if (v && !strcmp(a, "-K")) {
