@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "internal.h"
+#include "svm.h"
 
 #define MAGIC "partfit-detector 1"
 #define MAX_UPSCALE 4.0
@@ -59,14 +60,14 @@ static enum pf_status check_detector(pf_detector *d)
     pf_svm_get_info(d->corner_svm, &info);
     int has_part = info.labels && (info.labels[0] == 1 || info.labels[1] == 1);
     if ((info.svm_type != PF_SVM_C_SVC && info.svm_type != PF_SVM_NU_SVC) || info.nr_class != 2 ||
-        !has_part || info.dim > dim || !info.fast_available)
-        return PF_ERR_MISMATCH;
+        !has_part || info.dim > dim || !info.fast_available || d->corner_svm->has_index0)
+        return PF_ERR_MISMATCH; /* descriptors have features 1..dim: a feature 0 fits none */
     if (d->prefilter) {
         pf_svm_get_info(d->prefilter, &info);
         has_part = info.labels && (info.labels[0] == 1 || info.labels[1] == 1);
         if ((info.svm_type != PF_SVM_C_SVC && info.svm_type != PF_SVM_NU_SVC) ||
             info.nr_class != 2 || !has_part || info.dim > dim ||
-            (info.kernel != PF_SVM_LINEAR && !info.fast_available))
+            (info.kernel != PF_SVM_LINEAR && !info.fast_available) || d->prefilter->has_index0)
             return PF_ERR_MISMATCH;
     }
     return PF_OK;
