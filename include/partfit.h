@@ -1034,6 +1034,9 @@ typedef struct pf_detect_options {
                                    [0, 1] (1: a weak-perspective view of a cube; boxes of
                                    other proportions and chance fits score lower); 0 accepts
                                    any affine camera; default 0.7 */
+    double min_edge_support;    /* 7-point cube models: the least fraction of the nine visible
+                                   edges the image shows (gradient across the segment between
+                                   the corners); default 0.6; 0 skips the test */
 } pf_detect_options;
 
 PF_API void pf_detect_options_default(pf_detect_options *options);

@@ -489,6 +489,7 @@ void pf_detect_options_default(pf_detect_options *o)
     o->exact = 0;
     o->keep_heatmap = 0;
     o->min_rigidity = 0.7;
+    o->min_edge_support = 0.6;
 }
 
 void pf_detections_free(pf_detections *r)
@@ -508,7 +509,8 @@ static enum pf_status check_options(const pf_detect_options *o)
         o->max_candidates > 10000 || isnan(o->candidate_threshold) || !isfinite(o->min_distance) ||
         o->min_distance < 0 || !(o->confidence_weight >= 0) || !isfinite(o->confidence_weight) ||
         o->max_objects == 0 || o->max_objects > 1000 || o->max_missing > PF_MAX_PARTS ||
-        o->step == 0 || o->step > 8 || !(o->min_rigidity >= 0 && o->min_rigidity <= 1))
+        o->step == 0 || o->step > 8 || !(o->min_rigidity >= 0 && o->min_rigidity <= 1) ||
+        !(o->min_edge_support >= 0 && o->min_edge_support <= 1))
         return PF_ERR_ARG;
     return PF_OK;
 }
@@ -619,10 +621,59 @@ typedef struct level_check {
     int has_frame;
     double frame[3][3]; /* columns: the model's edges from the front vertex to 1, 3 and 5 */
     double min_rigidity;
+    /* Edge support (cube models): the level's gradient and its mean magnitude. */
+    const pf_image *gx, *gy;
+    double grad_mean, min_edge_support;
 } level_check;
 
+static double mean_magnitude(const pf_image *gx, const pf_image *gy)
+{
+    double sum = 0;
+    for (size_t y = 0; y < gx->height; y++)
+        for (size_t x = 0; x < gx->width; x++)
+            sum += hypot(gx->data[y * gx->stride + x], gy->data[y * gy->stride + x]);
+    return sum / ((double)gx->width * (double)gx->height);
+}
+
+/* A cube's nine visible edges: the outline and the front vertex's three. */
+static const int CUBE_EDGES[9][2] = {{1, 2}, {2, 3}, {3, 4}, {4, 5}, {5, 6}, {6, 1}, {0, 1}, {0, 3}, {0, 5}};
+#define EDGE_SAMPLES 9
+
+/* The fraction of a cube's nine edges the image shows: an edge is shown when at most of the
+ * points along its middle (a fifth to four fifths) the gradient runs across it (at least 0.7
+ * of its magnitude across) and is strong (at least the level's mean magnitude). The search
+ * fits corners only; this is the evidence between them. It rejects the other reading of a
+ * cube's outline (the front vertex where the hidden corner would be, on a Rubik cube often a
+ * sticker corner: its three edges would cross faces diagonally) and corners of unrelated
+ * things that happen to fit. */
+static double edge_support(const level_check *lc, const pf_detection *det)
+{
+    int shown = 0;
+    for (int e = 0; e < 9; e++) {
+        const double *p = det->points[CUBE_EDGES[e][0]], *q = det->points[CUBE_EDGES[e][1]];
+        double dx = q[0] - p[0], dy = q[1] - p[1], len = hypot(dx, dy);
+        if (!(len > 0))
+            continue;
+        double nx = -dy / len, ny = dx / len;
+        int strong = 0;
+        for (int k = 0; k < EDGE_SAMPLES; k++) {
+            double t = 0.2 + 0.6 * k / (EDGE_SAMPLES - 1);
+            double x = p[0] + t * dx, y = p[1] + t * dy;
+            if (!(x >= 0 && y >= 0 && x <= (double)lc->gx->width - 1 && y <= (double)lc->gx->height - 1))
+                continue;
+            size_t ix = (size_t)lround(x), iy = (size_t)lround(y);
+            double gx = lc->gx->data[iy * lc->gx->stride + ix], gy = lc->gy->data[iy * lc->gy->stride + ix];
+            double across = fabs(gx * nx + gy * ny), mag = hypot(gx, gy);
+            strong += across >= 0.7 * mag && across >= lc->grad_mean;
+        }
+        shown += 2 * strong > EDGE_SAMPLES;
+    }
+    return shown / 9.0;
+}
+
 static void level_check_init(level_check *lc, const pf_shape *shape, double train_size,
-                             double min_rigidity)
+                             double min_rigidity, const pf_image *gx, const pf_image *gy,
+                             double grad_mean, double min_edge_support)
 {
     pf_shape_desc sd;
     pf_shape_describe(shape, &sd);
@@ -631,6 +682,10 @@ static void level_check_init(level_check *lc, const pf_shape *shape, double trai
     lc->train_size = train_size;
     lc->min_rigidity = min_rigidity;
     lc->has_frame = sd.dim == 3 && sd.n_points == 7 && min_rigidity > 0;
+    lc->gx = gx;
+    lc->gy = gy;
+    lc->grad_mean = grad_mean;
+    lc->min_edge_support = sd.n_points == 7 && gx && gy ? min_edge_support : 0;
     for (int a = 0; a < 3; a++)
         for (int e = 0; e < 3; e++)
             lc->frame[a][e] = sd.points[2 * e + 1][a] - sd.points[0][a];
@@ -660,7 +715,9 @@ static int level_accepts(const pf_detection *det, void *user)
     const level_check *lc = user;
     if (!plausible(det, lc->n_points, lc->train_size))
         return 0;
-    return !lc->has_frame || rigidity(lc, &det->fit.affine) >= lc->min_rigidity;
+    if (lc->has_frame && rigidity(lc, &det->fit.affine) < lc->min_rigidity)
+        return 0;
+    return lc->min_edge_support <= 0 || edge_support(lc, det) >= lc->min_edge_support;
 }
 
 /* A search detection on a level, as an object in image pixels. */
@@ -759,10 +816,22 @@ enum pf_status pf_detect(const pf_detector *d, const pf_image_view *view,
         st = pf_heatmap(d->bank, d->corner_svm, level ? level : gray, &hp, &heat, &hs);
         res->timing.features_ms += hs.features_ms;
         res->timing.svm_ms += hs.svm_ms + hs.prefilter_ms;
-        pf_image_free(level);
         res->n_levels++;
-        if (st != PF_OK)
+        /* The level's gradient, for the edge support of what the search proposes. */
+        pf_image *gx = NULL, *gy = NULL;
+        double grad_mean = 0;
+        if (st == PF_OK && options->min_edge_support > 0) {
+            st = pf_gradient(level ? level : gray, &gx, &gy);
+            if (st == PF_OK)
+                grad_mean = mean_magnitude(gx, gy);
+        }
+        pf_image_free(level);
+        if (st != PF_OK) {
+            pf_image_free(gx);
+            pf_image_free(gy);
+            pf_image_free(heat);
             break;
+        }
         (void)t0;
         double t1 = pf__now_ms();
         pf_candidate_params cp;
@@ -810,7 +879,8 @@ enum pf_status pf_detect(const pf_detector *d, const pf_image_view *view,
             sp.min_scale = SEARCH_SIZE_MIN * d->train_size / extent;
             sp.max_scale = SEARCH_SIZE_MAX * d->train_size / extent;
             level_check lc;
-            level_check_init(&lc, d->shapes[s], d->train_size, options->min_rigidity);
+            level_check_init(&lc, d->shapes[s], d->train_size, options->min_rigidity, gx, gy,
+                             grad_mean, options->min_edge_support);
             sp.accept = level_accepts;
             sp.accept_user = &lc;
             size_t n_det = 0;
@@ -847,6 +917,8 @@ enum pf_status pf_detect(const pf_detector *d, const pf_image_view *view,
             heat = NULL;
         }
         pf_image_free(heat);
+        pf_image_free(gx);
+        pf_image_free(gy);
         res->timing.search_ms += pf__now_ms() - t2;
     }
     (void)cap_cand;

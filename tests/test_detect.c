@@ -222,9 +222,9 @@ static void test_detects_rendered_cubes(void **state)
     pf_detector_free(d);
 }
 
-/* A tighter rigidity bar only removes objects: what is found at 0.9 was there at 0.7, or
- * replaced one that was not rigid enough; at 0 (any affine camera) at least as much is found. */
-static void test_rigidity_option(void **state)
+/* A tighter rigidity or edge-support bar only removes assignments from the search, so the best
+ * object's score can only fall as the bar rises; values out of [0, 1] are refused. */
+static void test_level_test_options(void **state)
 {
     (void)state;
     pf_detector *d = load_default();
@@ -258,11 +258,31 @@ static void test_rigidity_option(void **state)
     }
     /* The best object's score can only fall as the bar rises: fewer assignments compete. */
     assert_true(best[0] >= best[1] && best[1] >= best[2]);
+    /* Likewise the edge support: 0 (off), the default, all nine edges. */
+    pf_detect_options_default(&o);
+    assert_true(o.min_edge_support > 0 && o.min_edge_support < 1);
+    o.max_candidates = 12;
+    const double edge_bars[3] = {0, 0.6, 1};
+    double edge_best[3];
+    for (int k = 0; k < 3; k++) {
+        o.min_edge_support = edge_bars[k];
+        pf_detections *r;
+        assert_int_equal(pf_detect(d, &v, &o, &r), PF_OK);
+        check_objects(r, 240, 180);
+        edge_best[k] = r->n_objects ? r->objects[0].score : -INFINITY;
+        pf_detections_free(r);
+    }
+    assert_true(edge_best[0] >= edge_best[1] && edge_best[1] >= edge_best[2]);
     o.min_rigidity = 1.5;
     pf_detections *r = NULL;
     assert_int_equal(pf_detect(d, &v, &o, &r), PF_ERR_ARG);
     assert_null(r);
     o.min_rigidity = NAN;
+    assert_int_equal(pf_detect(d, &v, &o, &r), PF_ERR_ARG);
+    o.min_rigidity = 0.7;
+    o.min_edge_support = -0.1;
+    assert_int_equal(pf_detect(d, &v, &o, &r), PF_ERR_ARG);
+    o.min_edge_support = NAN;
     assert_int_equal(pf_detect(d, &v, &o, &r), PF_ERR_ARG);
     free(px);
     pf_detector_free(d);
@@ -369,7 +389,7 @@ int main(void)
         cmocka_unit_test(test_bundle_round_trip),
         cmocka_unit_test(test_hostile_bundles),
         cmocka_unit_test(test_detects_rendered_cubes),
-        cmocka_unit_test(test_rigidity_option),
+        cmocka_unit_test(test_level_test_options),
         cmocka_unit_test(test_threads_share_a_detector),
         cmocka_unit_test(test_detect_bad_input),
     };

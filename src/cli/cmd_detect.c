@@ -27,6 +27,8 @@ static const char detect_usage[] =
     "  --step N             heatmap grid step (default 2)\n"
     "  --min-rigidity R     least rigidity of a cube's fitted camera, 0..1 (default 0.7;\n"
     "                       0 accepts any affine camera, for boxes of other proportions)\n"
+    "  --min-edge-support F the least fraction of a cube's nine edges the image must show\n"
+    "                       (default 0.6; 0 skips the test)\n"
     "  --min-size F --max-size F   cube sizes searched, over the image's shorter side\n"
     "                       (default 0.2 and 0.9)\n"
     "  --full               the full heatmap instead of the cascade\n"
@@ -186,6 +188,8 @@ int cmd_detect(int argc, char **argv)
             opt.threshold = atof(argv[++i]);
         } else if (v && !strcmp(a, "--beta")) {
             opt.confidence_weight = atof(argv[++i]);
+        } else if (v && !strcmp(a, "--min-edge-support")) {
+            opt.min_edge_support = atof(argv[++i]);
         } else if (v && !strcmp(a, "--min-rigidity")) {
             opt.min_rigidity = atof(argv[++i]);
         } else if (v && !strcmp(a, "--step")) {
