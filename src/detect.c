@@ -44,6 +44,18 @@ void pf_detector_free(pf_detector *d)
     free(d);
 }
 
+/* Whether an SVM can score a bank's descriptors as parts: two classes, one of them label 1,
+ * features within 1..dim (a feature 0 fits none), a fast mode (or, for the prefilter, linear). */
+static int fits_bank(const pf_svm_model *m, size_t dim, int linear_ok)
+{
+    pf_svm_info info;
+    pf_svm_get_info(m, &info);
+    int has_part = info.labels && (info.labels[0] == 1 || info.labels[1] == 1);
+    return (info.svm_type == PF_SVM_C_SVC || info.svm_type == PF_SVM_NU_SVC) &&
+           info.nr_class == 2 && has_part && info.dim <= dim && !m->has_index0 &&
+           (info.fast_available || (linear_ok && info.kernel == PF_SVM_LINEAR));
+}
+
 /* The checks every way of making a detector shares, once its parts are in place. */
 static enum pf_status check_detector(pf_detector *d)
 {
@@ -56,20 +68,8 @@ static enum pf_status check_detector(pf_detector *d)
     if (st != PF_OK)
         return st;
     const size_t dim = pf_features_dim(d->bank);
-    pf_svm_info info;
-    pf_svm_get_info(d->corner_svm, &info);
-    int has_part = info.labels && (info.labels[0] == 1 || info.labels[1] == 1);
-    if ((info.svm_type != PF_SVM_C_SVC && info.svm_type != PF_SVM_NU_SVC) || info.nr_class != 2 ||
-        !has_part || info.dim > dim || !info.fast_available || d->corner_svm->has_index0)
-        return PF_ERR_MISMATCH; /* descriptors have features 1..dim: a feature 0 fits none */
-    if (d->prefilter) {
-        pf_svm_get_info(d->prefilter, &info);
-        has_part = info.labels && (info.labels[0] == 1 || info.labels[1] == 1);
-        if ((info.svm_type != PF_SVM_C_SVC && info.svm_type != PF_SVM_NU_SVC) ||
-            info.nr_class != 2 || !has_part || info.dim > dim ||
-            (info.kernel != PF_SVM_LINEAR && !info.fast_available) || d->prefilter->has_index0)
-            return PF_ERR_MISMATCH;
-    }
+    if (!fits_bank(d->corner_svm, dim, 0) || (d->prefilter && !fits_bank(d->prefilter, dim, 1)))
+        return PF_ERR_MISMATCH;
     return PF_OK;
 }
 

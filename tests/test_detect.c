@@ -183,6 +183,20 @@ static void check_objects(const pf_detections *r, size_t width, size_t height)
     }
 }
 
+/* Scenes of one whole box, rendered plainly: flat faces, no clutter, noise or blur. */
+static void plain_single_cube(pf_synth_params *sp, size_t width, size_t height, double min_size)
+{
+    pf_synth_params_default(sp);
+    sp->width = width;
+    sp->height = height;
+    sp->max_cubes = 1;
+    sp->p_cut = 0;
+    sp->p_empty = 0;
+    sp->p_impossible = 0;
+    sp->min_size = min_size;
+    sp->effects = 0;
+}
+
 /* Cubes rendered plainly (flat faces, no clutter, noise or blur) are found where they are.
  * A regression bar, below what is measured (6 of these 12 scenes, 12 of 24 others at this
  * writing; the README's "End-to-end detection" gives the full-effect figures, which are far
@@ -192,15 +206,7 @@ static void test_detects_rendered_cubes(void **state)
     (void)state;
     pf_detector *d = load_default();
     pf_synth_params sp;
-    pf_synth_params_default(&sp);
-    sp.width = 320;
-    sp.height = 240;
-    sp.max_cubes = 1;
-    sp.p_cut = 0;
-    sp.p_empty = 0;
-    sp.p_impossible = 0;
-    sp.min_size = 0.35;
-    sp.effects = 0;
+    plain_single_cube(&sp, 320, 240, 0.35);
     uint8_t *px = malloc(320 * 240 * 4);
     int found = 0, scenes = 0;
     for (uint64_t seed = 77000; seed < 77012; seed++) {
@@ -229,15 +235,7 @@ static void test_level_test_options(void **state)
     (void)state;
     pf_detector *d = load_default();
     pf_synth_params sp;
-    pf_synth_params_default(&sp);
-    sp.width = 240;
-    sp.height = 180;
-    sp.max_cubes = 1;
-    sp.p_cut = 0;
-    sp.p_empty = 0;
-    sp.p_impossible = 0;
-    sp.min_size = 0.4;
-    sp.effects = 0;
+    plain_single_cube(&sp, 240, 180, 0.4);
     uint8_t *px = malloc(240 * 180 * 4);
     pf_synth_truth truth;
     assert_int_equal(pf_synth_render(&sp, 77100, PF_RGBA8, px, 240 * 4, &truth), PF_OK);

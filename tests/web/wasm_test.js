@@ -21,11 +21,13 @@ const {createPartfit, PartfitError} = require(path.join(BUILD, 'wasm/partfit.js'
 
 // The demo's example scenes (make web renders the same seed) with the page's K (the search's
 // time grows steeply with K), and QVGA ones with other options, passed to the tool and to
-// detect() alike.
+// detect() alike. The second set turns the level tests off (rigidity, edge support), so that
+// there are objects to compare whatever the detector's recall.
 const SCENES = [
   {seed: 2, n: 3, width: 480, height: 360, cli: ['-K', '12'], js: {maxCandidates: 12}},
-  {seed: 21, n: 2, width: 320, height: 240, cli: ['-K', '12', '--max-missing', '2', '--min-size', '0.3'],
-    js: {maxCandidates: 12, maxMissing: 2, minSize: 0.3}},
+  {seed: 21, n: 2, width: 320, height: 240,
+    cli: ['-K', '12', '--max-missing', '2', '--min-size', '0.3', '--min-rigidity', '0', '--min-edge-support', '0'],
+    js: {maxCandidates: 12, maxMissing: 2, minSize: 0.3, minRigidity: 0, minEdgeSupport: 0}},
 ];
 
 const tmp = fs.mkdtempSync(path.join(os.tmpdir(), 'partfit-wasm-'));
