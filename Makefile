@@ -219,7 +219,7 @@ bench: $(BENCHES) $(TOOL) $(WEB_DIR)/index.html
 # ---- the demo ------------------------------------------------------------------------------
 
 DEMO := $(BUILD)/demo
-DEMO_SEED ?= 7
+DEMO_SEED ?= 5
 BLOX := /usr/share/doc/opencv-doc/examples/data/blox.jpg
 
 # Renders an example scene and detects cubes in it, then in OpenCV's blox.jpg (a real photo of
