@@ -198,7 +198,7 @@ static void plain_single_cube(pf_synth_params *sp, size_t width, size_t height, 
 }
 
 /* Cubes rendered plainly (flat faces, no clutter, noise or blur) are found where they are.
- * A regression bar, below what is measured (6 of these 12 scenes, 12 of 24 others at this
+ * A regression bar, below what is measured (6 of these 12 scenes, 10 of 24 others at this
  * writing; the README's "End-to-end detection" gives the full-effect figures, which are far
  * lower): a detector whose levels, coordinates or search break finds none. */
 static void test_detects_rendered_cubes(void **state)
