@@ -967,7 +967,10 @@ PF_API double pf_search_count(size_t m, size_t n, size_t max_missing);
  * objects of a size between min_size and max_size (fractions of the image's shorter side) come
  * out at about the training size (images are enlarged at most 4 times); on each level the corner heatmap (the prefilter cascade unless
  * options.cascade is 0) and its strongest candidates; the exact correspondence search of each
- * shape model over them; objects from all levels merged (an object whose corners overlap a
+ * shape model over them, restricted to objects the level can hold: a map scale and an extent
+ * near the training size, the front vertex's edges neither vanishing nor flat, and for cube
+ * models a rigid camera (min_rigidity) and edges the level's gradient shows
+ * (min_edge_support); objects from all levels merged (an object whose corners overlap a
  * better one's is dropped); objects scored below options.threshold dropped.
  *
  * The bundle file, "partfit-detector 1" (text; loaded from a file or a memory buffer):
