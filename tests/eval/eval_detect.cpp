@@ -139,6 +139,8 @@ int main(int argc, char **argv)
         else if (a == "--step") opt.step = strtoul(argv[i + 1], NULL, 10);
         else if (a == "--min-size") opt.min_size = atof(argv[i + 1]);
         else if (a == "--min-rigidity") opt.min_rigidity = atof(argv[i + 1]);
+        else if (a == "--candidate-threshold") opt.candidate_threshold = atof(argv[i + 1]);
+        else if (a == "--max-missing") opt.max_missing = strtoul(argv[i + 1], NULL, 10);
         else if (a == "--min-edge-support") opt.min_edge_support = atof(argv[i + 1]);
         else { fprintf(stderr, "eval_detect: unknown option %s\n", argv[i]); return 2; }
     }
