@@ -180,7 +180,7 @@ web: $(WEB_DIR)/index.html
 $(WEB_DIR)/index.html: $(wildcard web/*) $(WASM_OUT) $(TOOL) $(wildcard $(WEB_MODEL))
 	@mkdir -p $(WEB_DIR)/examples
 	cp web/style.css web/app.js web/worker.js $(WASM_OUT) $(BUILD)/wasm/partfit.wasm $(WEB_DIR)/
-	$(TOOL) synth --n 3 --seed 2 --width 480 --height 360 --out $(WEB_DIR)/examples > /dev/null
+	$(TOOL) synth --n 3 --seed $(DEMO_SEED) --out $(WEB_DIR)/examples > /dev/null
 	if [ -f $(WEB_MODEL) ]; then cp $(WEB_MODEL) $(WEB_DIR)/cube.pfd; fi
 	if [ -f $(BLOX_JPG) ]; then cp $(BLOX_JPG) $(WEB_DIR)/examples/; \
 	elif [ -f $(BLOX_JPG).gz ]; then zcat $(BLOX_JPG).gz > $(WEB_DIR)/examples/blox.jpg; fi

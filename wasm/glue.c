@@ -333,8 +333,16 @@ EXPORT char *pfw_detector_json(const pf_detector *detector)
     put_str(&b, d.features.kind == PF_FEAT_ORIENTED ? ",\"kind\":\"oriented\"}" : ",\"kind\":\"magnitude\"}");
     put_str(&b, ",\"trainSize\":");
     put_num(&b, d.train_size);
+    /* The threshold detection uses by default: the bundle's, else the search's own (two
+     * points' evidence, 2 mu, of the first model), so that a page can start from it. */
+    double threshold = d.threshold;
+    int from_bundle = !isnan(threshold);
+    pf_shape_desc first;
+    if (!from_bundle && pf_shape_describe(d.shapes[0], &first) == PF_OK)
+        threshold = 2 * first.missing_penalty;
     put_str(&b, ",\"threshold\":");
-    put_num(&b, d.threshold);
+    put_num(&b, threshold);
+    put_fmt(&b, ",\"thresholdFromBundle\":%s", from_bundle ? "true" : "false");
     put_str(&b, ",\"prefilterThreshold\":");
     put_num(&b, d.prefilter_threshold);
     put_fmt(&b, ",\"cascade\":%s,\"models\":[", d.prefilter ? "true" : "false");

@@ -87,7 +87,7 @@ test('the demo page detects, draws and reads files', {skip: !HAS_MODEL && `no de
     const file = path.join(WEB, 'examples', 'scene_00001.png');
     const opened = await detectionAfter(page, () => page.setInputFiles('#file', file));
     assert.match(opened.caption, /scene_00001\.png/);
-    assert.equal(opened.width, 480);
+    assert.equal(opened.width, 640);
 
     // A random scene rendered by pf_synth in the worker, with its ground truth drawn.
     const scene = await detectionAfter(page, () => page.evaluate(() => window.partfitDemo.randomScene(12345)));

@@ -24,7 +24,7 @@ const {createPartfit, PartfitError} = require(path.join(BUILD, 'wasm/partfit.js'
 // detect() alike. The second set turns the level tests off (rigidity, edge support), so that
 // there are objects to compare whatever the detector's recall.
 const SCENES = [
-  {seed: 2, n: 3, width: 480, height: 360, cli: ['-K', '12'], js: {maxCandidates: 12}},
+  {seed: 5, n: 3, width: 640, height: 480, cli: ['-K', '12'], js: {maxCandidates: 12}},
   {seed: 21, n: 2, width: 320, height: 240,
     cli: ['-K', '12', '--max-missing', '2', '--min-size', '0.3', '--min-rigidity', '0', '--min-edge-support', '0'],
     js: {maxCandidates: 12, maxMissing: 2, minSize: 0.3, minRigidity: 0, minEdgeSupport: 0}},
@@ -95,6 +95,25 @@ test('detections match the native library on the example scenes', {skip: !fs.exi
   }
   assert.ok(objects > 0, 'the example scenes should hold some cubes');
   console.log(`${objects} objects in ${scenes} scenes as natively; largest point difference ${worst.toFixed(3)} px`);
+});
+
+test('det.info gives the threshold detection uses by default', {skip: !fs.existsSync(MODEL) && `no ${MODEL}`}, async () => {
+  const pf = await partfit();
+  const det = pf.loadDetector(fs.readFileSync(MODEL));
+  try {
+    // The shipped bundle names none: the search's own default, so a page can start from it.
+    assert.equal(det.info.thresholdFromBundle, false);
+    assert.ok(Number.isFinite(det.info.threshold) && det.info.threshold > 0);
+    const scene = pf.synth({seed: 21, width: 320, height: 240});
+    const opts = {maxCandidates: 12, maxMissing: 2, minSize: 0.3, minRigidity: 0, minEdgeSupport: 0};
+    const byDefault = det.detect(scene, opts);
+    const named = det.detect(scene, {...opts, threshold: det.info.threshold});
+    const below = det.detect(scene, {...opts, threshold: det.info.threshold - 10});
+    assert.deepEqual(named.objects.map((o) => o.score), byDefault.objects.map((o) => o.score));
+    assert.ok(below.objects.length >= byDefault.objects.length);
+  } finally {
+    det.free();
+  }
 });
 
 test('memory stays flat over 100 detections', {skip: !fs.existsSync(MODEL) && `no ${MODEL}`}, async () => {
