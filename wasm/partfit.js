@@ -6,7 +6,7 @@
  *
  *   const pf = await createPartfit();            // Node reads partfit.wasm beside this file
  *   const det = pf.loadDetector(bytes);          // a "partfit-detector 1" bundle
- *   const r = det.detect(imageData, {threshold: 0, maxCandidates: 30, heatmap: true});
+ *   const r = det.detect(imageData, {maxCandidates: 12, heatmap: true});
  *   // r.objects[i].points, .observed, .score; r.candidates; r.heatmap.rgba; r.timings
  *   det.free();
  *
