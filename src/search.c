@@ -83,6 +83,7 @@ typedef struct search {
     size_t dim, m, max_missing;
     double beta, mu, threshold, offset;
     double min_scale, max_scale; /* the map's mean singular value must lie between */
+    bool scale_range;            /* whether that range excludes anything */
     int (*accept)(const pf_detection *, void *);
     void *accept_user;
     double floor_F;      /* this pass looks only at assignments with F >= floor_F */
@@ -160,7 +161,7 @@ static bool evaluate(search *s, const int *assign, double *F, double *conf_sum)
     s->leaves++;
     double scale;
     if (pf__shape_score(s->shape, (const double(*)[2])z, obs, &score, &scale) != PF_OK ||
-        !isfinite(score) || !(scale >= s->min_scale && scale <= s->max_scale))
+        !isfinite(score) || (s->scale_range && !(scale >= s->min_scale && scale <= s->max_scale)))
         return false;
     *F = s->beta * conf + score;
     *conf_sum = conf;
@@ -561,7 +562,7 @@ again:
             dmax = (2 * gamma * abar + sqrt(disc)) / a;
             smax = (abar + dmax) * (abar + dmax);
         }
-        if (!scale_range_bounds(s, lambda, gamma, abar, r, &dmax, &smax))
+        if (s->scale_range && !scale_range_bounds(s, lambda, gamma, abar, r, &dmax, &smax))
             return;
         if (s->shape->orient_sign != 0 && isfinite(dmax)) {
             pf__affine pa;
@@ -965,7 +966,7 @@ static bool seed_check(search *s, const cand *z1, const double Zd[2][3], const p
         smax = (abar + dmax) * (abar + dmax);
     }
     /* The seed's map interpolates its members: residual 0. */
-    if (!scale_range_bounds(s, lambda, gamma, abar, 0, &dmax, &smax))
+    if (s->scale_range && !scale_range_bounds(s, lambda, gamma, abar, 0, &dmax, &smax))
         return false;
     if (!isfinite(smax))
         return true;
@@ -1019,7 +1020,7 @@ static bool seed_check(search *s, const cand *z1, const double Zd[2][3], const p
                 dmax = abar * (2 * gamma + sqrt(2 * gamma * lambda)) / (lambda - 2 * gamma);
                 smax = (abar + dmax) * (abar + dmax);
             }
-            if (!scale_range_bounds(s, lambda, gamma, abar, 0, &dmax, &smax))
+            if (s->scale_range && !scale_range_bounds(s, lambda, gamma, abar, 0, &dmax, &smax))
                 return false;
             budget = 2 * gamma * smax * (1 + 1e-9);
         }
@@ -1353,6 +1354,7 @@ enum pf_status pf_search(const pf_shape *shape, const pf_candidate *candidates, 
     s.beta = params->confidence_weight;
     s.min_scale = params->min_scale;
     s.max_scale = params->max_scale;
+    s.scale_range = s.min_scale > 0 || isfinite(s.max_scale);
     s.accept = params->accept;
     s.accept_user = params->accept_user;
     s.mu = shape->missing_penalty;
