@@ -12,18 +12,8 @@
 #include "partfit.h"
 
 #define SENTINEL 12345.0f
-#ifndef M_PI
-#define M_PI 3.14159265358979323846
-#endif
-
-static uint64_t rng_state = 0x9e3779b97f4a7c15ull;
-static double urand(void) /* splitmix64, so tests do not depend on the C library's rand() */
-{
-    uint64_t z = (rng_state += 0x9e3779b97f4a7c15ull);
-    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
-    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
-    return (double)((z ^ (z >> 31)) >> 11) / 9007199254740992.0;
-}
+#define TEST_RNG_SEED 0x9e3779b97f4a7c15ull
+#include "rand.h"
 
 static pf_image *random_image(size_t w, size_t h)
 {

@@ -29,20 +29,8 @@
 #define SVM_DATA_DIR "tests/data/svm"
 #endif
 
-static uint64_t rng_state = 0x2545f4914f6cdd1dull;
-static double urand(void) /* splitmix64, so tests do not depend on the C library's rand() */
-{
-    uint64_t z = (rng_state += 0x9e3779b97f4a7c15ull);
-    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
-    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
-    return (double)((z ^ (z >> 31)) >> 11) / 9007199254740992.0;
-}
-
-static double gauss(void)
-{
-    double u = urand(), v = urand();
-    return sqrt(-2 * log(u + 1e-300)) * cos(6.283185307179586 * v);
-}
+#define TEST_RNG_SEED 0x2545f4914f6cdd1dull
+#include "rand.h"
 
 static void quiet_print(const char *s)
 {
@@ -89,7 +77,7 @@ static dataset make_data(enum task task, size_t n, size_t dim, int n_classes, do
         double target = 0;
         size_t k = 0;
         for (size_t j = 0; j < dim; j++) {
-            double v = gauss();
+            double v = nrand();
             if (task == TASK_CLASSES)
                 v = 0.6 * v + 0.8 * cos(1.7 * c + 2.3 * j);
             else if (task == TASK_REGRESSION)
@@ -101,7 +89,7 @@ static dataset make_data(enum task task, size_t n, size_t dim, int n_classes, do
         }
         row[k].index = -1;
         d.y[i] = task == TASK_CLASSES ? class_labels[c] : task == TASK_REGRESSION
-                                                             ? target + 0.05 * gauss()
+                                                             ? target + 0.05 * nrand()
                                                              : 1;
     }
     return d;
@@ -254,7 +242,7 @@ static void expect_identical_on_edges(const pair_of_models *m, size_t dim)
     x[3].index = -1;
     expect_identical(m, x, dim + 4);
     for (size_t j = 0; j < dim; j++)
-        x[j] = (struct svm_node){(int)j + 1, j % 3 == 0 ? 0.0 : 40.0 * gauss()};
+        x[j] = (struct svm_node){(int)j + 1, j % 3 == 0 ? 0.0 : 40.0 * nrand()};
     x[dim].index = -1;
     expect_identical(m, x, dim);
     expect_identical(m, x, dim + 3);
@@ -411,7 +399,7 @@ static void test_exact_sparse_model(void **state)
             y[i] = i % 2 ? 1 : -1;
             for (size_t k = 0; k < per_row; k++) {
                 index += 1 + (int)(urand() * 6000);
-                rows[i][k] = (struct svm_node){index, y[i] * 0.3 + gauss()};
+                rows[i][k] = (struct svm_node){index, y[i] * 0.3 + nrand()};
             }
             rows[i][per_row].index = -1;
         }
@@ -574,7 +562,7 @@ static float *random_floats(size_t n, size_t dim, int unit)
     for (size_t i = 0; i < n; i++) {
         double s = 0;
         for (size_t j = 0; j < dim; j++) {
-            double v = 0.6 * gauss() + 0.8 * cos(1.7 * (double)(i % 5) + 2.3 * (double)j);
+            double v = 0.6 * nrand() + 0.8 * cos(1.7 * (double)(i % 5) + 2.3 * (double)j);
             x[i * dim + j] = (float)v;
             s += v * v;
         }

@@ -7,23 +7,8 @@
 #include "bench.h"
 #include "partfit.h"
 
-#ifndef M_PI
-#define M_PI 3.14159265358979323846
-#endif
-
-static uint64_t rng_state = 0xbb67ae8584caa73bull;
-static double urand(void) /* splitmix64 */
-{
-    uint64_t z = (rng_state += 0x9e3779b97f4a7c15ull);
-    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
-    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
-    return (double)((z ^ (z >> 31)) >> 11) / 9007199254740992.0;
-}
-static double nrand(void)
-{
-    double u = urand() + 1e-300, v = urand();
-    return sqrt(-2 * log(u)) * cos(2 * M_PI * v);
-}
+#define TEST_RNG_SEED 0xbb67ae8584caa73bull
+#include "../rand.h"
 
 /*
  * An instance: the corners of one box of a pf_synth scene (perspective, any viewpoint and
