@@ -66,6 +66,10 @@
 /* Seed independence, relative to the model's RMS radius. */
 #define TAU 0.2
 #define CACHE_SIZE 4096 /* power of 2 */
+/* The iterative deepening (pf_search): at most this many passes above the threshold's, each
+ * costing at least this many times the one before. */
+#define DEEPENING_PASSES 4
+#define DEEPENING_GROWTH 2.0
 
 typedef struct cand {
     double x, y, conf;
@@ -1425,29 +1429,37 @@ enum pf_status pf_search(const pf_shape *shape, const pf_candidate *candidates, 
             if (params->exhaustive) {
                 brute(&s, st.assign, 0, 0);
             } else {
-                /* Iterative deepening on F: passes that look only at F >= top - 1, top - 2,
-                 * top - 4, ... (top: every point on its most confident candidate with no
-                 * residual, which nothing beats) down to the threshold. A pass with a floor near
-                 * the optimum prunes nearly as well as knowing it; the first pass that finds
+                /* Iterative deepening on F: passes that look only at F >= top - 1, top - 2, ...
+                 * (top: every point on its most confident candidate with no residual, which
+                 * nothing beats), then one down to the threshold. A pass with a floor near the
+                 * optimum prunes nearly as well as knowing it; the first pass that finds
                  * anything has explored every assignment above its floor, so it has the
-                 * optimum. */
+                 * optimum. Deepening pays while each pass costs several times the one before
+                 * (high floors prune much); once a pass costs little more than the previous
+                 * one, lower floors prune no more and every further pass would repeat the
+                 * work, so the next goes straight to the threshold - as it does after
+                 * DEEPENING_PASSES. Costs are counted in fits, so the passes are the same on
+                 * every machine. */
                 build_grid(&s);
                 double top = s.offset;
                 for (size_t j = 0; j < s.m && j < s.n; j++)
                     top += s.beta * s.c[j].conf;
-                double step = 1, below = 0;
+                double prev_cost = 0;
+                bool to_threshold = false;
                 for (int pass = 0; !s.have_best; pass++) {
-                    below += step;
-                    if (pass >= 4)
-                        step *= 1.5; /* cheap passes first, then faster, to any depth */
-                    double floor_F = top - below;
-                    bool last = !(floor_F > s.threshold) || pass >= 200;
+                    double floor_F = top - (pass + 1);
+                    bool last = to_threshold || !(floor_F > s.threshold);
                     s.floor_F = last ? s.threshold : floor_F;
                     seed sd;
                     memset(&sd, 0, sizeof sd);
+                    double fits_before = s.fits;
                     seed_level(&s, &st, &sd);
                     if (last)
                         break;
+                    double cost = s.fits - fits_before;
+                    to_threshold = pass + 1 >= DEEPENING_PASSES ||
+                                   (pass > 0 && cost < DEEPENING_GROWTH * prev_cost);
+                    prev_cost = cost;
                 }
             }
         }
