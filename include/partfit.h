@@ -921,6 +921,10 @@ typedef struct pf_search_params {
                                     the assignment has no fit; default 0, INFINITY. The
                                     detector sets it from the pyramid level: a known object
                                     size prunes most of the search */
+    double max_extent;         /* observed candidates of one assignment lie at most this far
+                                  apart (image units), else it has no fit; default INFINITY.
+                                  The detector sets it from the largest object a level holds:
+                                  far-apart candidates are never tried together */
     /* Optional: the caller's test of an assignment (as the detection it would be); one it
      * refuses (returns 0) has no fit, like one turned the wrong way. Called only for an
      * assignment that would be the best so far; the search stays exact for the objective

@@ -878,6 +878,8 @@ enum pf_status pf_detect(const pf_detector *d, const pf_image_view *view,
             double extent = model_extent(d->shapes[s]);
             sp.min_scale = SEARCH_SIZE_MIN * d->train_size / extent;
             sp.max_scale = SEARCH_SIZE_MAX * d->train_size / extent;
+            /* plausible() refuses anything larger, observed corners included. */
+            sp.max_extent = MAX_LEVEL_SIZE * d->train_size * (1 + 1e-9);
             level_check lc;
             level_check_init(&lc, d->shapes[s], d->train_size, options->min_rigidity, gx, gy,
                              grad_mean, options->min_edge_support);

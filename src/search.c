@@ -88,6 +88,7 @@ typedef struct search {
     double beta, mu, threshold, offset;
     double min_scale, max_scale; /* the map's mean singular value must lie between */
     bool scale_range;            /* whether that range excludes anything */
+    double max_extent2;          /* observed candidates lie at most this far apart, squared */
     int (*accept)(const pf_detection *, void *);
     void *accept_user;
     double floor_F;      /* this pass looks only at assignments with F >= floor_F */
@@ -130,6 +131,22 @@ static bool compatible(int cand_type, int point_type)
     return cand_type < 0 || point_type < 0 || cand_type == point_type;
 }
 
+/* Whether candidate r lies within max_extent of every candidate assign (ranks, or MISSING /
+ * UNDECIDED) holds. */
+static bool within_extent(const search *s, const int *assign, size_t r)
+{
+    if (s->max_extent2 == INFINITY)
+        return true;
+    const cand *c = &s->c[r];
+    for (size_t j = 0; j < s->m; j++)
+        if (assign[j] >= 0) {
+            double dx = s->c[assign[j]].x - c->x, dy = s->c[assign[j]].y - c->y;
+            if (dx * dx + dy * dy > s->max_extent2)
+                return false;
+        }
+    return true;
+}
+
 /* What a node must reach, in the units the bounds use: F without its constant part
  * mu (m - dim - 1), so that an observed point adds its confidence and a missing one -mu. */
 static double bound_of(const search *s)
@@ -151,6 +168,8 @@ static bool evaluate(search *s, const int *assign, double *F, double *conf_sum)
     unsigned char obs[PF_MAX_PARTS];
     double conf = 0, score;
     for (size_t j = 0; j < s->m; j++) {
+        if (assign[j] >= 0 && !within_extent(s, assign, (size_t)assign[j]))
+            return false;
         obs[j] = assign[j] >= 0;
         if (obs[j]) {
             const cand *c = &s->c[assign[j]];
@@ -659,7 +678,7 @@ static void complete(search *s, state *st, list *lists, size_t depth)
             g[nu++] = cap_of(s, lists[i]);
     for (size_t k = 0; k < l.len; k++) {
         size_t rank = l.item[k];
-        if (s->used[rank])
+        if (s->used[rank] || !within_extent(s, st->assign, rank))
             continue;
         double bound = bound_of(s), tol = tol_of(bound);
         double ub = s->beta * (st->conf + s->c[rank].conf) - s->mu * (double)st->n_missing +
@@ -1086,7 +1105,7 @@ static void last_level(search *s, state *st, seed *sd)
     size_t start = sd->rank[d - 1] + 1;
     double base_miss = -s->mu * (double)st->n_missing;
     for (size_t r = start; r < s->n; r++) {
-        if (s->used[r])
+        if (s->used[r] || !within_extent(s, st->assign, r))
             continue;
         double bound = bound_of(s), tol = tol_of(bound);
         double base = s->beta * (st->conf + s->c[r].conf) + base_miss;
@@ -1176,7 +1195,7 @@ static void seed_level(search *s, state *st, seed *sd)
     }
     size_t start = t == 0 ? 0 : sd->rank[t - 1] + 1;
     for (size_t r = start; r < s->n; r++) {
-        if (s->used[r])
+        if (s->used[r] || !within_extent(s, st->assign, r))
             continue;
         /* Caps of the independent points below r (members are above r: all unused here). */
         double after[PF_MAX_PARTS] = {0};
@@ -1307,6 +1326,7 @@ void pf_search_params_default(pf_search_params *params)
     params->exhaustive = 0;
     params->min_scale = 0;
     params->max_scale = INFINITY;
+    params->max_extent = INFINITY;
     params->accept = NULL;
     params->accept_user = NULL;
 }
@@ -1342,6 +1362,7 @@ enum pf_status pf_search(const pf_shape *shape, const pf_candidate *candidates, 
     if (!(params->confidence_weight >= 0) || !isfinite(params->confidence_weight) ||
         params->threshold == INFINITY || !(params->min_scale >= 0) ||
         !(params->max_scale >= params->min_scale) || isinf(params->min_scale) ||
+        !(params->max_extent > 0) ||
         (params->exhaustive != 0 && params->exhaustive != 1))
         return PF_ERR_ARG;
     for (size_t i = 0; i < n; i++)
@@ -1359,6 +1380,7 @@ enum pf_status pf_search(const pf_shape *shape, const pf_candidate *candidates, 
     s.min_scale = params->min_scale;
     s.max_scale = params->max_scale;
     s.scale_range = s.min_scale > 0 || isfinite(s.max_scale);
+    s.max_extent2 = params->max_extent * params->max_extent; /* INFINITY stays */
     s.accept = params->accept;
     s.accept_user = params->accept_user;
     s.mu = shape->missing_penalty;

@@ -168,7 +168,7 @@ static int refuse_odd_front(const pf_detection *det, void *user)
     return det->candidate[0] < 0 || det->candidate[0] % 2 == 0;
 }
 
-/* The scale range and the caller's test restrict the objective's domain; the branch and bound
+/* The scale range, the extent and the caller's test restrict the objective's domain; the branch and bound
  * still finds what brute force over that domain finds, and everything it returns is inside. */
 static void test_scale_range_and_accept(void **state)
 {
@@ -195,6 +195,16 @@ static void test_scale_range_and_accept(void **state)
             double scale = 0.5 * (free_best.fit.affine.singular[0] + free_best.fit.affine.singular[1]);
             p.min_scale = scale * (0.5 + 0.7 * urand());
             p.max_scale = p.min_scale * (1 + 1.5 * urand());
+            if (t % 3 == 0) {
+                /* Observed candidates at most a fraction of the free best's span apart. */
+                double span = 0;
+                for (size_t i = 0; i < 7; i++)
+                    for (size_t j = i + 1; j < 7; j++)
+                        if (free_best.candidate[i] >= 0 && free_best.candidate[j] >= 0)
+                            span = fmax(span, hypot(free_best.points[i][0] - free_best.points[j][0],
+                                                    free_best.points[i][1] - free_best.points[j][1]));
+                p.max_extent = span * (0.6 + 0.5 * urand());
+            }
             int calls = 0;
             if (t % 2) {
                 p.accept = refuse_odd_front;
@@ -207,14 +217,20 @@ static void test_scale_range_and_accept(void **state)
             p.exhaustive = 0;
             assert_int_equal(pf_search(shape, c, n, &p, fast, 2, &nf, NULL), PF_OK);
             assert_int_equal(nb, nf);
-            if (t % 2)
-                assert_true(calls > 0);
+            if (t % 2 && nb > 0)
+                assert_true(calls > 0); /* what it returns, it has asked about */
             for (size_t k = 0; k < nb; k++) {
                 assert_true(fabs(brute[k].objective - fast[k].objective) <=
                             1e-9 * (1 + fabs(brute[k].objective)));
                 const pf_affine_result *a = &fast[k].fit.affine;
                 double s = 0.5 * (a->singular[0] + a->singular[1]);
                 assert_true(s >= p.min_scale * (1 - 1e-9) && s <= p.max_scale * (1 + 1e-9));
+                for (size_t i = 0; i < 7; i++)
+                    for (size_t j = i + 1; j < 7; j++)
+                        if (fast[k].candidate[i] >= 0 && fast[k].candidate[j] >= 0)
+                            assert_true(hypot(fast[k].points[i][0] - fast[k].points[j][0],
+                                              fast[k].points[i][1] - fast[k].points[j][1]) <=
+                                        p.max_extent);
                 if (t % 2)
                     assert_true(fast[k].candidate[0] < 0 || fast[k].candidate[0] % 2 == 0);
                 if (!same_assignment(&brute[k], &fast[k], 7))
@@ -238,6 +254,11 @@ static void test_scale_range_and_accept(void **state)
         p.max_scale = 1;
         assert_int_equal(pf_search(shape, &one, 1, &p, &det, 1, &nd, NULL), PF_ERR_ARG);
         p.min_scale = -1;
+        assert_int_equal(pf_search(shape, &one, 1, &p, &det, 1, &nd, NULL), PF_ERR_ARG);
+        pf_search_params_default(&p);
+        p.max_extent = 0;
+        assert_int_equal(pf_search(shape, &one, 1, &p, &det, 1, &nd, NULL), PF_ERR_ARG);
+        p.max_extent = NAN;
         assert_int_equal(pf_search(shape, &one, 1, &p, &det, 1, &nd, NULL), PF_ERR_ARG);
         pf_shape_free(shape);
     }
