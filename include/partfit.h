@@ -925,6 +925,13 @@ typedef struct pf_search_params {
                                   apart (image units), else it has no fit; default INFINITY.
                                   The detector sets it from the largest object a level holds:
                                   far-apart candidates are never tried together */
+    size_t seed_candidates;    /* > 0: an assignment counts only if its seed - its dim + 1 most
+                                  confident observed candidates whose model points are
+                                  independent (src/search.c) - lies among the seed_candidates
+                                  most confident (of those still unused); the rest may complete
+                                  an object but not found one. The work grows with about the
+                                  fourth power of this number and only linearly with the rest.
+                                  Default 0: all */
     /* Optional: the caller's test of an assignment (as the detection it would be); one it
      * refuses (returns 0) has no fit, like one turned the wrong way. Called only for an
      * assignment that would be the best so far; the search stays exact for the objective
@@ -1025,7 +1032,11 @@ PF_API enum pf_status pf_detector_describe(const pf_detector *detector, pf_detec
 typedef struct pf_detect_options {
     double min_size, max_size;  /* object sizes searched, over the shorter side; default 0.2, 0.9 */
     double level_ratio;         /* scale ratio between pyramid levels, > 1; default 1.6 */
-    size_t max_candidates;      /* K, candidates a level; default 15 (the search grows steeply with K) */
+    size_t max_candidates;      /* K, candidates a level that may seed an object (the search's
+                                   seed_candidates); default 12 (the search grows with about K^4) */
+    size_t extra_candidates;    /* weaker candidates a level that may complete an object but not
+                                   seed one (the search grows about linearly with them);
+                                   default 18 */
     double candidate_threshold; /* the least heatmap margin of a candidate; default -0.5 */
     double min_distance;        /* candidate suppression radius, level pixels; default 3 */
     size_t max_missing;         /* model points an object may miss; default 3 */

@@ -477,7 +477,8 @@ void pf_detect_options_default(pf_detect_options *o)
     o->min_size = 0.2;
     o->max_size = 0.9;
     o->level_ratio = 1.6;
-    o->max_candidates = 15;
+    o->max_candidates = 12;
+    o->extra_candidates = 18;
     o->candidate_threshold = -0.5;
     o->min_distance = 3;
     o->max_missing = 3;
@@ -506,7 +507,7 @@ static enum pf_status check_options(const pf_detect_options *o)
 {
     if (!(o->min_size > 0) || !(o->max_size >= o->min_size) || o->max_size > 100 ||
         !(o->level_ratio > 1.01) || o->level_ratio > 100 || o->max_candidates == 0 ||
-        o->max_candidates > 10000 || isnan(o->candidate_threshold) || !isfinite(o->min_distance) ||
+        o->max_candidates > 10000 || o->extra_candidates > 10000 || isnan(o->candidate_threshold) || !isfinite(o->min_distance) ||
         o->min_distance < 0 || !(o->confidence_weight >= 0) || !isfinite(o->confidence_weight) ||
         o->max_objects == 0 || o->max_objects > 1000 || o->max_missing > PF_MAX_PARTS ||
         o->step == 0 || o->step > 8 || !(o->min_rigidity >= 0 && o->min_rigidity <= 1) ||
@@ -782,7 +783,11 @@ enum pf_status pf_detect(const pf_detector *d, const pf_image_view *view,
     /* Levels from the largest objects (smallest scale) to the smallest. */
     size_t cap_objects = options->max_objects * 4 + 8, cap_cand = 0;
     pf_object *objects = malloc(cap_objects * sizeof *objects);
-    pf_candidate *cand = malloc(options->max_candidates * sizeof *cand);
+    /* A level's candidates: the max_candidates strongest may seed an object, extra_candidates
+     * more may complete one (the search's cost grows with about the fourth power of the first
+     * and linearly with the second). */
+    size_t n_level = options->max_candidates + options->extra_candidates;
+    pf_candidate *cand = malloc(n_level * sizeof *cand);
     pf_detection *dets = malloc(options->max_objects * sizeof *dets);
     size_t n_objects = 0;
     if (!objects || !cand || !dets)
@@ -837,7 +842,7 @@ enum pf_status pf_detect(const pf_detector *d, const pf_image_view *view,
         pf_candidate_params cp;
         pf_candidate_params_default(&cp);
         cp.threshold = options->candidate_threshold;
-        cp.max_candidates = options->max_candidates;
+        cp.max_candidates = n_level;
         cp.min_distance = options->min_distance / (double)options->step;
         cp.scale = (double)options->step;
         /* Pixels near the edge see a patch largely outside the image: their margins are
@@ -846,7 +851,7 @@ enum pf_status pf_detect(const pf_detector *d, const pf_image_view *view,
          * rare (cut cubes lose it). */
         cp.border = (BORDER + options->step - 1) / options->step;
         size_t n_cand = 0;
-        st = pf_heatmap_candidates(heat, &cp, cand, options->max_candidates, &n_cand);
+        st = pf_heatmap_candidates(heat, &cp, cand, n_level, &n_cand);
         double t2 = pf__now_ms();
         res->timing.candidates_ms += t2 - t1;
         /* Keep every level's candidates, in image pixels, for the caller. */
@@ -880,6 +885,7 @@ enum pf_status pf_detect(const pf_detector *d, const pf_image_view *view,
             sp.max_scale = SEARCH_SIZE_MAX * d->train_size / extent;
             /* plausible() refuses anything larger, observed corners included. */
             sp.max_extent = MAX_LEVEL_SIZE * d->train_size * (1 + 1e-9);
+            sp.seed_candidates = options->max_candidates;
             level_check lc;
             level_check_init(&lc, d->shapes[s], d->train_size, options->min_rigidity, gx, gy,
                              grad_mean, options->min_edge_support);

@@ -16,7 +16,9 @@
  *   2. completes the assignment (phase 2): a model point j that became dependent once the
  *      first u seed members were in may only take candidates ranked below member u; one
  *      still independent of the whole seed may take none (it is missing).
- * tau only decides which seed an assignment has, never whether it is found.
+ * tau only decides which seed an assignment has, never whether it is found. With
+ * seed_candidates, phase 1 picks members among that many first ranks only, which leaves out
+ * exactly the assignments whose seed reaches further (the brute force checks the same).
  *
  * Bounds. Write P for the observed points assigned so far, C for any completion of it.
  *   Confidence: each undecided point adds at most beta times the best confidence it may still
@@ -89,6 +91,7 @@ typedef struct search {
     double min_scale, max_scale; /* the map's mean singular value must lie between */
     bool scale_range;            /* whether that range excludes anything */
     double max_extent2;          /* observed candidates lie at most this far apart, squared */
+    size_t seed_limit;           /* seed members rank below this */
     int (*accept)(const pf_detection *, void *);
     void *accept_user;
     double floor_F;      /* this pass looks only at assignments with F >= floor_F */
@@ -263,10 +266,13 @@ static void leaf(search *s, const int *assign)
 
 /* ---- brute force ---------------------------------------------------------------------- */
 
+static bool seed_within(const search *s, const int *assign);
+
 static void brute(search *s, int *assign, size_t j, size_t n_missing)
 {
     if (j == s->m) {
-        leaf(s, assign);
+        if (seed_within(s, assign))
+            leaf(s, assign);
         return;
     }
     for (size_t r = 0; r < s->n; r++) {
@@ -768,6 +774,31 @@ static void add_member(const search *s, seed *sd, size_t rank, size_t j)
     }
 }
 
+/* Whether an assignment's seed (see the top) has its members among the first seed_limit ranks. */
+static bool seed_within(const search *s, const int *assign)
+{
+    if (s->seed_limit >= s->n)
+        return true;
+    seed sd;
+    memset(&sd, 0, sizeof sd);
+    unsigned char seen[PF_MAX_PARTS] = {0};
+    while (sd.t < s->dim + 1) {
+        size_t j_next = s->m; /* the next observed point in rank order */
+        for (size_t j = 0; j < s->m; j++)
+            if (assign[j] >= 0 && !seen[j] && (j_next == s->m || assign[j] < assign[j_next]))
+                j_next = j;
+        if (j_next == s->m)
+            break;
+        seen[j_next] = 1;
+        if (sd.t > 0 && distance_to_span(s, &sd, j_next) <= s->tau)
+            continue; /* dependent: not a member */
+        if ((size_t)assign[j_next] >= s->seed_limit)
+            return false;
+        add_member(s, &sd, (size_t)assign[j_next], j_next);
+    }
+    return true;
+}
+
 /* ---- the first look at a complete seed ------------------------------------------------- */
 
 /* Inverse of a d x d matrix (d <= 3) by cofactors; false if singular. */
@@ -1104,7 +1135,7 @@ static void last_level(search *s, state *st, seed *sd)
         return;
     size_t start = sd->rank[d - 1] + 1;
     double base_miss = -s->mu * (double)st->n_missing;
-    for (size_t r = start; r < s->n; r++) {
+    for (size_t r = start; r < s->seed_limit; r++) {
         if (s->used[r] || !within_extent(s, st->assign, r))
             continue;
         double bound = bound_of(s), tol = tol_of(bound);
@@ -1194,7 +1225,7 @@ static void seed_level(search *s, state *st, seed *sd)
             indep[n_indep++] = j;
     }
     size_t start = t == 0 ? 0 : sd->rank[t - 1] + 1;
-    for (size_t r = start; r < s->n; r++) {
+    for (size_t r = start; r < s->seed_limit; r++) {
         if (s->used[r] || !within_extent(s, st->assign, r))
             continue;
         /* Caps of the independent points below r (members are above r: all unused here). */
@@ -1327,6 +1358,7 @@ void pf_search_params_default(pf_search_params *params)
     params->min_scale = 0;
     params->max_scale = INFINITY;
     params->max_extent = INFINITY;
+    params->seed_candidates = 0;
     params->accept = NULL;
     params->accept_user = NULL;
 }
@@ -1441,6 +1473,9 @@ enum pf_status pf_search(const pf_shape *shape, const pf_candidate *candidates, 
                                     candidates[i].type, i};
         qsort(s.c, s.n, sizeof *s.c, by_rank);
         prepare_round(&s);
+        s.seed_limit = params->seed_candidates > 0 && params->seed_candidates < s.n
+                           ? params->seed_candidates
+                           : s.n;
         s.fits = s.leaves = 0;
         if (s.n > 0) {
             state st;

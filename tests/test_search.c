@@ -264,6 +264,55 @@ static void test_scale_range_and_accept(void **state)
     }
 }
 
+/* Seeds from the most confident candidates only: brute force over the same domain (every
+ * assignment whose seed lies among them) finds what the branch and bound finds; a limit of n
+ * or more is no limit. */
+static void test_seed_candidates(void **state)
+{
+    (void)state;
+    for (size_t dim = 2; dim <= 3; dim++) {
+        pf_shape *shape;
+        assert_int_equal(pf_shape_cube(dim, &shape), PF_OK);
+        pf_shape_desc d;
+        pf_shape_describe(shape, &d);
+        int changed = 0, instances = dim == 2 ? 150 : 60;
+        for (int t = 0; t < instances; t++) {
+            size_t n = 6 + (size_t)(urand() * (dim == 2 ? 4 : 3));
+            pf_candidate c[16];
+            int truth[16];
+            instance(&d, n, (int)(urand() * 3), 0.01 + 0.03 * urand(), c, truth, false);
+            pf_search_params p;
+            pf_search_params_default(&p);
+            p.threshold = -INFINITY;
+            pf_detection all[2], limited[2], brute[2], fast[2];
+            size_t na, nl, nb, nf;
+            assert_int_equal(pf_search(shape, c, n, &p, all, 2, &na, NULL), PF_OK);
+            p.seed_candidates = n + (size_t)(urand() * 3);
+            assert_int_equal(pf_search(shape, c, n, &p, limited, 2, &nl, NULL), PF_OK);
+            assert_int_equal(na, nl);
+            for (size_t k = 0; k < na; k++)
+                assert_true(same_assignment(&all[k], &limited[k], 7));
+            p.seed_candidates = dim + 1 + (size_t)(urand() * (double)(n - dim - 1));
+            p.exhaustive = 1;
+            assert_int_equal(pf_search(shape, c, n, &p, brute, 2, &nb, NULL), PF_OK);
+            p.exhaustive = 0;
+            assert_int_equal(pf_search(shape, c, n, &p, fast, 2, &nf, NULL), PF_OK);
+            assert_int_equal(nb, nf);
+            for (size_t k = 0; k < nb; k++) {
+                assert_true(fabs(brute[k].objective - fast[k].objective) <=
+                            1e-9 * (1 + fabs(brute[k].objective)));
+                if (!same_assignment(&brute[k], &fast[k], 7))
+                    break; /* a tie: what follows may differ */
+            }
+            changed += na > 0 && (nb == 0 || !same_assignment(&brute[0], &all[0], 7));
+        }
+        print_message("      dim %zu: %d of %d instances changed by the seed limit\n", dim,
+                      changed, instances);
+        assert_true(changed > 0);
+        pf_shape_free(shape);
+    }
+}
+
 /* The same object after moving all the candidates by a similarity. */
 static void test_invariance(void **state)
 {
@@ -503,6 +552,7 @@ int main(void)
         cmocka_unit_test(test_fast_equals_brute_2d), cmocka_unit_test(test_fast_equals_brute_3d),
         cmocka_unit_test(test_part_types),
         cmocka_unit_test(test_scale_range_and_accept),
+        cmocka_unit_test(test_seed_candidates),
         cmocka_unit_test(test_invariance),
         cmocka_unit_test(test_two_objects),          cmocka_unit_test(test_deterministic),
         cmocka_unit_test(test_count),                cmocka_unit_test(test_bad_input),

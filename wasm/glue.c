@@ -112,7 +112,7 @@ static char *finish(text_buf *b)
 #define OPTION_LIST(X)                                                                       \
     X(min_size) X(max_size) X(level_ratio) X(max_candidates) X(candidate_threshold)           \
     X(min_distance) X(max_missing) X(threshold) X(confidence_weight) X(max_objects) X(step)      \
-    X(cascade) X(exact) X(keep_heatmap) X(min_rigidity) X(min_edge_support)
+    X(cascade) X(exact) X(keep_heatmap) X(min_rigidity) X(min_edge_support) X(extra_candidates)
 
 #define OPTION_NAME(name) #name ","
 #define OPTION_INDEX(name) OPT_##name,
@@ -168,6 +168,7 @@ EXPORT int pfw_detect(const pf_detector *detector, const uint8_t *rgba, size_t w
     set_flag(&o.keep_heatmap, opts[OPT_keep_heatmap]);
     set_double(&o.min_rigidity, opts[OPT_min_rigidity]);
     set_double(&o.min_edge_support, opts[OPT_min_edge_support]);
+    set_count(&o.extra_candidates, opts[OPT_extra_candidates], SIZE_MAX);
     size_t stride = width * 4;
     if (width != 0 && stride / 4 != width)
         return PF_ERR_SIZE;

@@ -34,7 +34,7 @@
     minDistance: 'min_distance', maxMissing: 'max_missing', threshold: 'threshold',
     confidenceWeight: 'confidence_weight', maxObjects: 'max_objects', step: 'step', cascade: 'cascade',
     exact: 'exact', heatmap: 'keep_heatmap', minRigidity: 'min_rigidity',
-    minEdgeSupport: 'min_edge_support',
+    minEdgeSupport: 'min_edge_support', extraCandidates: 'extra_candidates',
   };
 
   // Synthetic scene effects, as in the header's PF_SYNTH_* bits.
@@ -104,7 +104,7 @@
 
       /*
        * image: {data, width, height} with RGBA bytes (an ImageData, or the same shape).
-       * opts: minSize, maxSize, levelRatio, maxCandidates (K), candidateThreshold, minDistance,
+       * opts: minSize, maxSize, levelRatio, maxCandidates (K), extraCandidates, candidateThreshold, minDistance,
        * maxMissing, threshold, confidenceWeight, maxObjects, step, cascade, exact, minRigidity,
        * minEdgeSupport, heatmap (and the heatmap's colour range: heatmapRange [lo, hi],
        * default [-0.8, 1]).

@@ -15,8 +15,9 @@
   ];
   // Larger pictures are scaled down first: detection time grows with the pixels.
   const MAX_SIDE = 960;
-  // The page's K is below the library's default (15): the exact search's time grows steeply
-  // with K, and a page should answer in a second or two.
+  // The library's default K (candidates a level that may seed a cube; 18 weaker ones a level
+  // may complete one): the exact search's time grows with about K^4, and a page should answer
+  // in a second or so.
   const PAGE_K = 12;
   const WEBCAM_WIDTH = 320;
   // The wireframe: the outline 1..6 and the front vertex 0 joined to 1, 3 and 5.

@@ -21,7 +21,8 @@ static const char detect_usage[] =
     "  --heatmap OUT.png    the corner heatmap of the level that found the best cube\n"
     "                       (with several images, %d in either name is the image's number)\n"
     "  --threshold T        detection threshold on the search objective (default: the bundle's)\n"
-    "  -K N                 candidates a pyramid level (default 15)\n"
+    "  -K N                 candidates a pyramid level that may seed a cube (default 12)\n"
+    "  --extra-candidates N weaker ones a level that may only complete one (default 18)\n"
     "  --max-missing N      corners a cube may miss (default 3)\n"
     "  --beta B             weight of the corners' SVM margins against the shape score (default 1)\n"
     "  --step N             heatmap grid step (default 2)\n"
@@ -196,6 +197,8 @@ int cmd_detect(int argc, char **argv)
             opt.step = strtoul(argv[++i], NULL, 10);
         } else if (v && !strcmp(a, "-K")) {
             opt.max_candidates = strtoul(argv[++i], NULL, 10);
+        } else if (v && !strcmp(a, "--extra-candidates")) {
+            opt.extra_candidates = strtoul(argv[++i], NULL, 10);
         } else if (v && !strcmp(a, "--max-missing")) {
             opt.max_missing = strtoul(argv[++i], NULL, 10);
         } else if (v && !strcmp(a, "--min-size")) {

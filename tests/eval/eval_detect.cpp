@@ -135,6 +135,7 @@ int main(int argc, char **argv)
         else if (a == "--synth") n_synth = strtoul(argv[i + 1], NULL, 10);
         else if (a == "--threshold") opt.threshold = atof(argv[i + 1]);
         else if (a == "-K") opt.max_candidates = strtoul(argv[i + 1], NULL, 10);
+        else if (a == "--extra-candidates") opt.extra_candidates = strtoul(argv[i + 1], NULL, 10);
         else if (a == "--beta") opt.confidence_weight = atof(argv[i + 1]);
         else if (a == "--step") opt.step = strtoul(argv[i + 1], NULL, 10);
         else if (a == "--min-size") opt.min_size = atof(argv[i + 1]);

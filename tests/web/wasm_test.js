@@ -218,6 +218,7 @@ test('bad input gives the core\'s status', async () => {
   assert.equal(statusOf(() => det.detect({...image, width: 0})), 3);
   assert.equal(statusOf(() => det.detect(image, {maxCandidates: 0})), 2);
   assert.equal(statusOf(() => det.detect(image, {maxCandidates: 2.5})), 2);
+  assert.equal(statusOf(() => det.detect(image, {extraCandidates: -1})), 2);
   assert.equal(statusOf(() => det.detect(image, {maxMissing: 99})), 2);
   assert.equal(statusOf(() => det.detect(image, {minSize: -1})), 2);
   assert.equal(det.detect(image, {threshold: NaN}).objects.length, 0, 'a blank picture holds no cube');
