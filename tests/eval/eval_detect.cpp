@@ -139,6 +139,9 @@ int main(int argc, char **argv)
         else if (a == "--beta") opt.confidence_weight = atof(argv[i + 1]);
         else if (a == "--step") opt.step = strtoul(argv[i + 1], NULL, 10);
         else if (a == "--min-size") opt.min_size = atof(argv[i + 1]);
+        else if (a == "--max-size") opt.max_size = atof(argv[i + 1]);
+        else if (a == "--level-ratio") opt.level_ratio = atof(argv[i + 1]);
+        else if (a == "--min-distance") opt.min_distance = atof(argv[i + 1]);
         else if (a == "--min-rigidity") opt.min_rigidity = atof(argv[i + 1]);
         else if (a == "--candidate-threshold") opt.candidate_threshold = atof(argv[i + 1]);
         else if (a == "--max-missing") opt.max_missing = strtoul(argv[i + 1], NULL, 10);
