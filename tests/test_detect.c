@@ -256,6 +256,23 @@ static void test_level_test_options(void **state)
     }
     /* The best object's score can only fall as the bar rises: fewer assignments compete. */
     assert_true(best[0] >= best[1] && best[1] >= best[2]);
+    /* Extra candidates only widen each level's search (the same seeds, more ways to complete
+     * one): the best object's score can only rise with them. */
+    pf_detect_options_default(&o);
+    o.max_candidates = 10;
+    const size_t extras[3] = {0, 6, 18};
+    double extra_best[3];
+    for (int k = 0; k < 3; k++) {
+        o.extra_candidates = extras[k];
+        pf_detections *r;
+        assert_int_equal(pf_detect(d, &v, &o, &r), PF_OK);
+        check_objects(r, 240, 180);
+        extra_best[k] = r->n_objects ? r->objects[0].score : -INFINITY;
+        pf_detections_free(r);
+    }
+    print_message("      best score with 0, 6, 18 extra candidates: %.2f %.2f %.2f\n", extra_best[0],
+                  extra_best[1], extra_best[2]);
+    assert_true(extra_best[0] <= extra_best[1] && extra_best[1] <= extra_best[2]);
     /* Likewise the edge support: 0 (off), the default, all nine edges. */
     pf_detect_options_default(&o);
     assert_true(o.min_edge_support > 0 && o.min_edge_support < 1);
@@ -365,6 +382,9 @@ static void test_detect_bad_input(void **state)
     assert_int_equal(pf_detect(d, &v, &o, &r), PF_ERR_ARG);
     pf_detect_options_default(&o);
     o.max_candidates = 0;
+    assert_int_equal(pf_detect(d, &v, &o, &r), PF_ERR_ARG);
+    pf_detect_options_default(&o);
+    o.extra_candidates = 10001;
     assert_int_equal(pf_detect(d, &v, &o, &r), PF_ERR_ARG);
     /* A flat image is fine: nothing in it. */
     pf_detect_options_default(&o);
