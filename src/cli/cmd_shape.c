@@ -314,6 +314,11 @@ static void fit_usage(FILE *to)
             "  --max-missing K     model points that may be missing (default 3)\n"
             "  --confidence-weight B  weight of the confidences (default 1)\n"
             "  --max-objects N     at most N detections (default 16)\n"
+            "  --min-scale S --max-scale S  the fitted map's scale (mean singular value, image\n"
+            "                      units a model unit) must lie between (default any)\n"
+            "  --max-extent D      observed candidates of one object at most D apart (default any)\n"
+            "  --seed-candidates N an object's seed must lie among the N most confident\n"
+            "                      candidates; the rest may only complete one (default all)\n"
             "  --exhaustive        try every assignment (the definition; small inputs only)\n");
 }
 
@@ -346,6 +351,14 @@ int cmd_fit(int argc, char **argv)
             sp.confidence_weight = strtod(v, &end), i++;
         } else if (v && !strcmp(a, "--max-objects")) {
             max_objects = strtoull(v, &end, 10), i++;
+        } else if (v && !strcmp(a, "--min-scale")) {
+            sp.min_scale = strtod(v, &end), i++;
+        } else if (v && !strcmp(a, "--max-scale")) {
+            sp.max_scale = strtod(v, &end), i++;
+        } else if (v && !strcmp(a, "--max-extent")) {
+            sp.max_extent = strtod(v, &end), i++;
+        } else if (v && !strcmp(a, "--seed-candidates")) {
+            sp.seed_candidates = strtoull(v, &end, 10), i++;
         } else {
             fprintf(stderr, "partfit fit: bad option '%s'\n", a);
             fit_usage(stderr);

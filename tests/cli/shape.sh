@@ -40,6 +40,21 @@ awk '{ n = split($0, p, "], ");
 "$tool" fit --shape models/cube2d.shape --json --exhaustive --in "$tmp/small.json" |
     sed 's/"timing_ms".*//' > "$tmp/brute.txt"
 cmp "$tmp/fast.txt" "$tmp/brute.txt"
+# The search's restrictions: with the corners farther apart than the extent allowed the full
+# cube is not found, within it it is; the brute force agrees under a seed limit; bad values fail.
+"$tool" fit --shape models/cube3d.shape --json --max-extent 200 < "$tmp/cands.json" |
+    grep -q '"observed": \[true, true, true, true, true, true, true\]'
+if "$tool" fit --shape models/cube3d.shape --json --max-extent 50 < "$tmp/cands.json" |
+    grep -q '"observed": \[true, true, true, true, true, true, true\]'; then exit 1; fi
+for limit in 3 5; do
+    "$tool" fit --shape models/cube2d.shape --json --seed-candidates $limit --threshold -1000 \
+        < "$tmp/small.json" | sed 's/"timing_ms".*//' > "$tmp/fast.txt"
+    "$tool" fit --shape models/cube2d.shape --json --seed-candidates $limit --threshold -1000 \
+        --exhaustive < "$tmp/small.json" | sed 's/"timing_ms".*//' > "$tmp/brute.txt"
+    cmp "$tmp/fast.txt" "$tmp/brute.txt"
+done
+if "$tool" fit --shape models/cube2d.shape --max-extent 0 < "$tmp/cands.json" 2>/dev/null; then exit 1; fi
+if "$tool" fit --shape models/cube2d.shape --max-scale x < "$tmp/cands.json" 2>/dev/null; then exit 1; fi
 # Human-readable output, a type column, an empty list.
 "$tool" fit --shape models/cube2d.shape --max-objects 1 < "$tmp/cands.json" | grep -q "1 detection"
 echo '{"candidates": [[1, 2, 0.5, 0], [3, 4, 0.5, -1]]}' |
