@@ -68,10 +68,8 @@
 /* Seed independence, relative to the model's RMS radius. */
 #define TAU 0.2
 #define CACHE_SIZE 4096 /* power of 2 */
-/* The iterative deepening (pf_search): at most this many passes above the threshold's, each
- * costing at least this many times the one before. */
+/* The iterative deepening (pf_search): at most this many passes above the threshold's. */
 #define DEEPENING_PASSES 4
-#define DEEPENING_GROWTH 2.0
 
 typedef struct cand {
     double x, y, conf;
@@ -92,6 +90,9 @@ typedef struct search {
     bool scale_range;            /* whether that range excludes anything */
     double max_extent2;          /* observed candidates lie at most this far apart, squared */
     size_t seed_limit;           /* seed members rank below this */
+    bool count_only;             /* phase 1 only counts the seeds one member short */
+    double prefixes;             /* that count */
+    double count_cap;            /* counting stops above this */
     int (*accept)(const pf_detection *, void *);
     void *accept_user;
     double floor_F;      /* this pass looks only at assignments with F >= floor_F */
@@ -1191,7 +1192,7 @@ static void seed_level(search *s, state *st, seed *sd)
 {
     size_t m = s->m, d = s->dim, t = sd->t;
     /* Close the seed here: every point still independent is missing. */
-    if (t >= 1) {
+    if (t >= 1 && !s->count_only) {
         size_t independent = 0;
         for (size_t j = 0; j < m; j++)
             independent += st->assign[j] == UNDECIDED && !sd->level[j];
@@ -1210,7 +1211,10 @@ static void seed_level(search *s, state *st, seed *sd)
         }
     }
     if (t == d) {
-        last_level(s, st, sd);
+        if (s->count_only)
+            s->prefixes++;
+        else
+            last_level(s, st, sd);
         return;
     }
     /* Caps of the points already dependent are fixed for this level. */
@@ -1226,6 +1230,8 @@ static void seed_level(search *s, state *st, seed *sd)
     }
     size_t start = t == 0 ? 0 : sd->rank[t - 1] + 1;
     for (size_t r = start; r < s->seed_limit; r++) {
+        if (s->count_only && s->prefixes > s->count_cap)
+            return;
         if (s->used[r] || !within_extent(s, st->assign, r))
             continue;
         /* Caps of the independent points below r (members are above r: all unused here). */
@@ -1345,6 +1351,23 @@ static void prepare_round(search *s)
     }
     memset(s->used, 0, s->n);
     s->have_best = false;
+}
+
+/* How many seeds one member short phase 1 reaches with nothing found yet and floor F, or a
+ * little more than cap once it is past it. */
+static double count_prefixes(search *s, state *st, double floor_F, double cap)
+{
+    double saved = s->floor_F;
+    s->floor_F = floor_F;
+    s->count_only = true;
+    s->prefixes = 0;
+    s->count_cap = cap;
+    seed sd;
+    memset(&sd, 0, sizeof sd);
+    seed_level(s, st, &sd);
+    s->count_only = false;
+    s->floor_F = saved;
+    return s->prefixes;
 }
 
 void pf_search_params_default(pf_search_params *params)
@@ -1491,32 +1514,30 @@ enum pf_status pf_search(const pf_shape *shape, const pf_candidate *candidates, 
                  * nothing beats), then one down to the threshold. A pass with a floor near the
                  * optimum prunes nearly as well as knowing it; the first pass that finds
                  * anything has explored every assignment above its floor, so it has the
-                 * optimum. Deepening pays while each pass costs several times the one before
-                 * (high floors prune much); once a pass costs little more than the previous
-                 * one, lower floors prune no more and every further pass would repeat the
-                 * work, so the next goes straight to the threshold - as it does after
-                 * DEEPENING_PASSES. Costs are counted in fits, so the passes are the same on
-                 * every machine. */
+                 * optimum. Deepening pays only while a pass looks at far fewer seeds than the
+                 * threshold's pass would: a pass costs about the seeds one member short that
+                 * phase 1 reaches (each leads to a look at every candidate that may complete
+                 * it), so both are counted first, and once the floor's count is half the
+                 * threshold's or more - lower floors prune no more - the pass goes straight
+                 * to the threshold; so it does after DEEPENING_PASSES passes. The counts are
+                 * of the search's own steps: the passes are the same on every machine. */
                 build_grid(&s);
                 double top = s.offset;
                 for (size_t j = 0; j < s.m && j < s.n; j++)
                     top += s.beta * s.c[j].conf;
-                double prev_cost = 0;
-                bool to_threshold = false;
                 for (int pass = 0; !s.have_best; pass++) {
                     double floor_F = top - (pass + 1);
-                    bool last = to_threshold || !(floor_F > s.threshold);
+                    bool last = pass >= DEEPENING_PASSES || !(floor_F > s.threshold);
+                    if (!last) {
+                        double at_floor = count_prefixes(&s, &st, floor_F, INFINITY);
+                        last = count_prefixes(&s, &st, s.threshold, 2 * at_floor) <= 2 * at_floor;
+                    }
                     s.floor_F = last ? s.threshold : floor_F;
                     seed sd;
                     memset(&sd, 0, sizeof sd);
-                    double fits_before = s.fits;
                     seed_level(&s, &st, &sd);
                     if (last)
                         break;
-                    double cost = s.fits - fits_before;
-                    to_threshold = pass + 1 >= DEEPENING_PASSES ||
-                                   (pass > 0 && cost < DEEPENING_GROWTH * prev_cost);
-                    prev_cost = cost;
                 }
             }
         }
