@@ -507,7 +507,8 @@ static enum pf_status check_options(const pf_detect_options *o)
 {
     if (!(o->min_size > 0) || !(o->max_size >= o->min_size) || o->max_size > 100 ||
         !(o->level_ratio > 1.01) || o->level_ratio > 100 || o->max_candidates == 0 ||
-        o->max_candidates > 10000 || o->extra_candidates > 10000 || isnan(o->candidate_threshold) || !isfinite(o->min_distance) ||
+        o->max_candidates > 10000 || o->extra_candidates > 10000 ||
+        isnan(o->candidate_threshold) || !isfinite(o->min_distance) ||
         o->min_distance < 0 || !(o->confidence_weight >= 0) || !isfinite(o->confidence_weight) ||
         o->max_objects == 0 || o->max_objects > 1000 || o->max_missing > PF_MAX_PARTS ||
         o->step == 0 || o->step > 8 || !(o->min_rigidity >= 0 && o->min_rigidity <= 1) ||
