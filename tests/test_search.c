@@ -161,6 +161,38 @@ static void test_part_types(void **state)
     compare(2, 150, 9, true);
 }
 
+/* Brute force and the branch and bound with the same parameters: the same detections, the same
+ * objectives to 1e-9, the same assignments up to a tie. Returns how many. */
+static size_t brute_equals_fast(const pf_shape *shape, const pf_candidate *c, size_t n,
+                                pf_search_params *p, pf_detection brute[2], pf_detection fast[2])
+{
+    size_t nb, nf;
+    p->exhaustive = 1;
+    assert_int_equal(pf_search(shape, c, n, p, brute, 2, &nb, NULL), PF_OK);
+    p->exhaustive = 0;
+    assert_int_equal(pf_search(shape, c, n, p, fast, 2, &nf, NULL), PF_OK);
+    assert_int_equal(nb, nf);
+    for (size_t k = 0; k < nb; k++) {
+        assert_true(fabs(brute[k].objective - fast[k].objective) <=
+                    1e-9 * (1 + fabs(brute[k].objective)));
+        if (!same_assignment(&brute[k], &fast[k], 7))
+            break; /* a tie: what follows may differ */
+    }
+    return nb;
+}
+
+/* The largest distance between two of a detection's observed candidates. */
+static double observed_span(const pf_detection *det)
+{
+    double span = 0;
+    for (size_t i = 0; i < 7; i++)
+        for (size_t j = i + 1; j < 7; j++)
+            if (det->candidate[i] >= 0 && det->candidate[j] >= 0)
+                span = fmax(span, hypot(det->points[i][0] - det->points[j][0],
+                                        det->points[i][1] - det->points[j][1]));
+    return span;
+}
+
 static int refuse_odd_front(const pf_detection *det, void *user)
 {
     int *calls = user;
@@ -195,46 +227,24 @@ static void test_scale_range_and_accept(void **state)
             double scale = 0.5 * (free_best.fit.affine.singular[0] + free_best.fit.affine.singular[1]);
             p.min_scale = scale * (0.5 + 0.7 * urand());
             p.max_scale = p.min_scale * (1 + 1.5 * urand());
-            if (t % 3 == 0) {
-                /* Observed candidates at most a fraction of the free best's span apart. */
-                double span = 0;
-                for (size_t i = 0; i < 7; i++)
-                    for (size_t j = i + 1; j < 7; j++)
-                        if (free_best.candidate[i] >= 0 && free_best.candidate[j] >= 0)
-                            span = fmax(span, hypot(free_best.points[i][0] - free_best.points[j][0],
-                                                    free_best.points[i][1] - free_best.points[j][1]));
-                p.max_extent = span * (0.6 + 0.5 * urand());
-            }
+            if (t % 3 == 0) /* observed candidates at most a fraction of the free best's span apart */
+                p.max_extent = observed_span(&free_best) * (0.6 + 0.5 * urand());
             int calls = 0;
             if (t % 2) {
                 p.accept = refuse_odd_front;
                 p.accept_user = &calls;
             }
             pf_detection brute[2], fast[2];
-            size_t nb, nf;
-            p.exhaustive = 1;
-            assert_int_equal(pf_search(shape, c, n, &p, brute, 2, &nb, NULL), PF_OK);
-            p.exhaustive = 0;
-            assert_int_equal(pf_search(shape, c, n, &p, fast, 2, &nf, NULL), PF_OK);
-            assert_int_equal(nb, nf);
+            size_t nb = brute_equals_fast(shape, c, n, &p, brute, fast);
             if (t % 2 && nb > 0)
                 assert_true(calls > 0); /* what it returns, it has asked about */
-            for (size_t k = 0; k < nb; k++) {
-                assert_true(fabs(brute[k].objective - fast[k].objective) <=
-                            1e-9 * (1 + fabs(brute[k].objective)));
+            for (size_t k = 0; k < nb; k++) { /* everything returned is inside the domain */
                 const pf_affine_result *a = &fast[k].fit.affine;
                 double s = 0.5 * (a->singular[0] + a->singular[1]);
                 assert_true(s >= p.min_scale * (1 - 1e-9) && s <= p.max_scale * (1 + 1e-9));
-                for (size_t i = 0; i < 7; i++)
-                    for (size_t j = i + 1; j < 7; j++)
-                        if (fast[k].candidate[i] >= 0 && fast[k].candidate[j] >= 0)
-                            assert_true(hypot(fast[k].points[i][0] - fast[k].points[j][0],
-                                              fast[k].points[i][1] - fast[k].points[j][1]) <=
-                                        p.max_extent);
+                assert_true(observed_span(&fast[k]) <= p.max_extent);
                 if (t % 2)
                     assert_true(fast[k].candidate[0] < 0 || fast[k].candidate[0] % 2 == 0);
-                if (!same_assignment(&brute[k], &fast[k], 7))
-                    break; /* a tie: what follows may differ */
             }
             changed += nb == 0 || !same_assignment(&brute[0], &free_best, 7);
         }
@@ -285,7 +295,7 @@ static void test_seed_candidates(void **state)
             pf_search_params_default(&p);
             p.threshold = -INFINITY;
             pf_detection all[2], limited[2], brute[2], fast[2];
-            size_t na, nl, nb, nf;
+            size_t na, nl;
             assert_int_equal(pf_search(shape, c, n, &p, all, 2, &na, NULL), PF_OK);
             p.seed_candidates = n + (size_t)(urand() * 3);
             assert_int_equal(pf_search(shape, c, n, &p, limited, 2, &nl, NULL), PF_OK);
@@ -293,17 +303,7 @@ static void test_seed_candidates(void **state)
             for (size_t k = 0; k < na; k++)
                 assert_true(same_assignment(&all[k], &limited[k], 7));
             p.seed_candidates = dim + 1 + (size_t)(urand() * (double)(n - dim - 1));
-            p.exhaustive = 1;
-            assert_int_equal(pf_search(shape, c, n, &p, brute, 2, &nb, NULL), PF_OK);
-            p.exhaustive = 0;
-            assert_int_equal(pf_search(shape, c, n, &p, fast, 2, &nf, NULL), PF_OK);
-            assert_int_equal(nb, nf);
-            for (size_t k = 0; k < nb; k++) {
-                assert_true(fabs(brute[k].objective - fast[k].objective) <=
-                            1e-9 * (1 + fabs(brute[k].objective)));
-                if (!same_assignment(&brute[k], &fast[k], 7))
-                    break; /* a tie: what follows may differ */
-            }
+            size_t nb = brute_equals_fast(shape, c, n, &p, brute, fast);
             changed += na > 0 && (nb == 0 || !same_assignment(&brute[0], &all[0], 7));
         }
         print_message("      dim %zu: %d of %d instances changed by the seed limit\n", dim,
