@@ -228,8 +228,20 @@ static void test_detects_rendered_cubes(void **state)
     pf_detector_free(d);
 }
 
+/* The best object's score on a 240 x 180 picture, every object checked. */
+static double best_score(const pf_detector *d, const pf_image_view *v, const pf_detect_options *o)
+{
+    pf_detections *r;
+    assert_int_equal(pf_detect(d, v, o, &r), PF_OK);
+    check_objects(r, 240, 180);
+    double best = r->n_objects ? r->objects[0].score : -INFINITY;
+    pf_detections_free(r);
+    return best;
+}
+
 /* A tighter rigidity or edge-support bar only removes assignments from the search, so the best
- * object's score can only fall as the bar rises; values out of [0, 1] are refused. */
+ * object's score can only fall as the bar rises, and extra candidates only add some, so it can
+ * only rise with them; values out of range are refused. */
 static void test_level_test_options(void **state)
 {
     (void)state;
@@ -248,11 +260,7 @@ static void test_level_test_options(void **state)
     const double bars[3] = {0, 0.7, 0.95};
     for (int k = 0; k < 3; k++) {
         o.min_rigidity = bars[k];
-        pf_detections *r;
-        assert_int_equal(pf_detect(d, &v, &o, &r), PF_OK);
-        check_objects(r, 240, 180);
-        best[k] = r->n_objects ? r->objects[0].score : -INFINITY;
-        pf_detections_free(r);
+        best[k] = best_score(d, &v, &o);
     }
     /* The best object's score can only fall as the bar rises: fewer assignments compete. */
     assert_true(best[0] >= best[1] && best[1] >= best[2]);
@@ -264,11 +272,7 @@ static void test_level_test_options(void **state)
     double extra_best[3];
     for (int k = 0; k < 3; k++) {
         o.extra_candidates = extras[k];
-        pf_detections *r;
-        assert_int_equal(pf_detect(d, &v, &o, &r), PF_OK);
-        check_objects(r, 240, 180);
-        extra_best[k] = r->n_objects ? r->objects[0].score : -INFINITY;
-        pf_detections_free(r);
+        extra_best[k] = best_score(d, &v, &o);
     }
     print_message("      best score with 0, 6, 18 extra candidates: %.2f %.2f %.2f\n", extra_best[0],
                   extra_best[1], extra_best[2]);
@@ -281,11 +285,7 @@ static void test_level_test_options(void **state)
     double edge_best[3];
     for (int k = 0; k < 3; k++) {
         o.min_edge_support = edge_bars[k];
-        pf_detections *r;
-        assert_int_equal(pf_detect(d, &v, &o, &r), PF_OK);
-        check_objects(r, 240, 180);
-        edge_best[k] = r->n_objects ? r->objects[0].score : -INFINITY;
-        pf_detections_free(r);
+        edge_best[k] = best_score(d, &v, &o);
     }
     assert_true(edge_best[0] >= edge_best[1] && edge_best[1] >= edge_best[2]);
     o.min_rigidity = 1.5;
