@@ -219,7 +219,7 @@ bench: $(BENCHES) $(TOOL) $(WEB_DIR)/index.html
 # ---- the demo ------------------------------------------------------------------------------
 
 DEMO := $(BUILD)/demo
-DEMO_SEED ?= 5
+DEMO_SEED ?= 23
 BLOX := /usr/share/doc/opencv-doc/examples/data/blox.jpg
 
 # Renders an example scene and detects cubes in it, then in OpenCV's blox.jpg (a real photo of
@@ -253,7 +253,7 @@ corner-models: $(TOOL)
 
 bundle: $(TOOL)
 	$(TOOL) bundle --corner-svm models/corner.model --prefilter models/corner-prefilter.model \
-	  --prefilter-threshold -0.5 --shape models/cube3d.shape --out models/cube.pfd
+	  --prefilter-threshold -0.5 --threshold 12 --shape models/cube3d.shape --out models/cube.pfd
 
 .PHONY: corner-models bundle
 

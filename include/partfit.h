@@ -533,6 +533,20 @@ PF_API enum pf_status pf_heatmap_candidates(const pf_image *heatmap,
                                             const pf_candidate_params *params,
                                             pf_candidate *out, size_t capacity, size_t *count);
 
+/* Moves candidates onto the corner the image's edges point to, in place: the point q that
+ * minimises sum_x w(x) (g(x) . (x - q))^2 over the pixels x within radius of the candidate
+ * (g the gradient, pf_gradient(); w a Gaussian, exp(-|x - p|^2 / radius^2)), the point where
+ * the lines of all the edges nearby meet (Foerstner's corner operator, the principle of
+ * OpenCV's cornerSubPix), recentred up to iterations times. The heatmap's peaks are broad (the
+ * SVM sees a blurred patch 51 pixels wide) and land 1 to 3 pixels off a corner; this puts them
+ * within about a pixel. A candidate stays where it was when its window holds no corner (the
+ * edges there are parallel or absent) or q lands farther than radius from it. Coordinates are
+ * the gradient image's pixels. PF_ERR_NULL; PF_ERR_ARG for radius outside [1, 64], gradients
+ * of different sizes or a non-finite candidate position. */
+PF_API enum pf_status pf_candidates_refine(const pf_image *gx, const pf_image *gy, double radius,
+                                           size_t iterations, pf_candidate *candidates,
+                                           size_t n);
+
 /* ---- synthetic scenes -------------------------------------------------------------------- */
 
 /*
@@ -932,6 +946,12 @@ typedef struct pf_search_params {
                                   an object but not found one. The work grows with about the
                                   fourth power of this number and only linearly with the rest.
                                   Default 0: all */
+    size_t seed_members;       /* with seed_candidates: how many of the seed's members, most
+                                  confident first, must lie among those; 0 (default) or
+                                  dim + 1 or more: all of them, at most 4. A 3D model's seed
+                                  has 4 members, and with 3 here objects whose fourth corner
+                                  ranks lower are found too (the work grows with the number
+                                  of candidates instead of the seed limit for that member) */
     /* Optional: the caller's test of an assignment (as the detection it would be); one it
      * refuses (returns 0) has no fit, like one turned the wrong way. Called only for an
      * assignment that would be the best so far; the search stays exact for the objective
@@ -1037,6 +1057,10 @@ typedef struct pf_detect_options {
     size_t extra_candidates;    /* weaker candidates a level that may complete an object but not
                                    seed one (the search grows about linearly with them);
                                    default 18 */
+    size_t seed_members;        /* how many of an object's seed corners must be among the K
+                                   (the search's seed_members): 0 (default) all of them, 3 for
+                                   the 3D cube finds objects whose fourth seed corner ranks
+                                   lower too, at about twice the search's time */
     double candidate_threshold; /* the least heatmap margin of a candidate; default -0.5 */
     double min_distance;        /* candidate suppression radius, level pixels; default 3 */
     size_t max_missing;         /* model points an object may miss; default 3 */
@@ -1048,13 +1072,21 @@ typedef struct pf_detect_options {
     int cascade;                /* 1 (default): the prefilter cascade; 0: the full heatmap */
     int exact;                  /* 1: exact-mode SVM (slow); default 0 */
     int keep_heatmap;           /* 1: return the heatmap of the level of the best object */
-    double min_rigidity;        /* 3D cube models: the least rigidity of the fitted camera, in
-                                   [0, 1] (1: a weak-perspective view of a cube; boxes of
-                                   other proportions and chance fits score lower); 0 accepts
-                                   any affine camera; default 0.7 */
+    double min_rigidity;        /* 3D cube models: the least rigidity of a reported object's
+                                   fitted camera, in [0, 1] (1: a weak-perspective view of a
+                                   cube; boxes of other proportions and chance fits score
+                                   lower); 0 accepts any affine camera; default 0.9 */
+    double search_rigidity;     /* the search's own bar, in [0, 1]: a fit between it and
+                                   min_rigidity is found, claims its corners, and is not
+                                   reported (those corners are best explained by no cube);
+                                   values above min_rigidity act as min_rigidity; default 0.7 */
     double min_edge_support;    /* 7-point cube models: the least fraction of the nine visible
                                    edges the image shows (gradient across the segment between
                                    the corners); default 0.6; 0 skips the test */
+    double refine_radius;       /* a found object's observed corners are moved onto the corner
+                                   their edges meet at (pf_candidates_refine) within this
+                                   radius, level pixels, and its map refitted; default 3; 0
+                                   leaves them at the heatmap's peaks */
 } pf_detect_options;
 
 PF_API void pf_detect_options_default(pf_detect_options *options);
@@ -1073,6 +1105,8 @@ typedef struct pf_object {
     size_t map_cols;            /* 3 for a 2D model (a 2x3 affine map), 4 for 3D (2x4 camera) */
     double map[2][4];           /* image point = map . [model point; 1], in image pixels */
     double level_scale;         /* the pyramid level it was found on (level = image x scale) */
+    double rigidity;            /* 3D cube models: the fitted camera's rigidity (min_rigidity);
+                                   NAN for other models */
 } pf_object;
 
 typedef struct pf_detect_timing {

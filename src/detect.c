@@ -479,6 +479,7 @@ void pf_detect_options_default(pf_detect_options *o)
     o->level_ratio = 1.6;
     o->max_candidates = 12;
     o->extra_candidates = 18;
+    o->seed_members = 0;
     o->candidate_threshold = -0.5;
     o->min_distance = 3;
     o->max_missing = 3;
@@ -489,8 +490,10 @@ void pf_detect_options_default(pf_detect_options *o)
     o->cascade = 1;
     o->exact = 0;
     o->keep_heatmap = 0;
-    o->min_rigidity = 0.7;
+    o->min_rigidity = 0.9;
+    o->search_rigidity = 0.7;
     o->min_edge_support = 0.6;
+    o->refine_radius = 3;
 }
 
 void pf_detections_free(pf_detections *r)
@@ -507,12 +510,14 @@ static enum pf_status check_options(const pf_detect_options *o)
 {
     if (!(o->min_size > 0) || !(o->max_size >= o->min_size) || o->max_size > 100 ||
         !(o->level_ratio > 1.01) || o->level_ratio > 100 || o->max_candidates == 0 ||
-        o->max_candidates > 10000 || o->extra_candidates > 10000 ||
+        o->max_candidates > 10000 || o->extra_candidates > 10000 || o->seed_members > 4 ||
         isnan(o->candidate_threshold) || !isfinite(o->min_distance) ||
         o->min_distance < 0 || !(o->confidence_weight >= 0) || !isfinite(o->confidence_weight) ||
         o->max_objects == 0 || o->max_objects > 1000 || o->max_missing > PF_MAX_PARTS ||
         o->step == 0 || o->step > 8 || !(o->min_rigidity >= 0 && o->min_rigidity <= 1) ||
-        !(o->min_edge_support >= 0 && o->min_edge_support <= 1))
+        !(o->search_rigidity >= 0 && o->search_rigidity <= 1) ||
+        !(o->min_edge_support >= 0 && o->min_edge_support <= 1) ||
+        !(o->refine_radius == 0 || (o->refine_radius >= 1 && o->refine_radius <= 64)))
         return PF_ERR_ARG;
     return PF_OK;
 }
@@ -683,7 +688,7 @@ static void level_check_init(level_check *lc, const pf_shape *shape, double trai
     lc->n_points = sd.n_points;
     lc->train_size = train_size;
     lc->min_rigidity = min_rigidity;
-    lc->has_frame = sd.dim == 3 && sd.n_points == 7 && min_rigidity > 0;
+    lc->has_frame = sd.dim == 3 && sd.n_points == 7;
     lc->gx = gx;
     lc->gy = gy;
     lc->grad_mean = grad_mean;
@@ -717,14 +722,58 @@ static int level_accepts(const pf_detection *det, void *user)
     const level_check *lc = user;
     if (!plausible(det, lc->n_points, lc->train_size))
         return 0;
-    if (lc->has_frame && rigidity(lc, &det->fit.affine) < lc->min_rigidity)
+    if (lc->has_frame && lc->min_rigidity > 0 && rigidity(lc, &det->fit.affine) < lc->min_rigidity)
         return 0;
     return lc->min_edge_support <= 0 || edge_support(lc, det) >= lc->min_edge_support;
 }
 
+/* Moves a detection's observed corners onto the corners their edges meet at and refits its map
+ * (the missing points follow it). The search ranks assignments by the heatmap's peaks: refined
+ * candidates fit clutter more tightly too, and measured worse there (make eval), but a found
+ * object's corners land nearer the truth. Its score stays the search's. */
+static void refine_detection(const pf_image *gx, const pf_image *gy, double radius,
+                             const pf_shape *shape, pf_detection *det)
+{
+    pf_shape_desc sd;
+    pf_shape_describe(shape, &sd);
+    pf_candidate c[PF_MAX_PARTS];
+    double points[PF_MAX_PARTS][2];
+    unsigned char observed[PF_MAX_PARTS];
+    size_t k = 0;
+    for (size_t j = 0; j < sd.n_points; j++) {
+        observed[j] = det->candidate[j] >= 0;
+        points[j][0] = det->points[j][0];
+        points[j][1] = det->points[j][1];
+        if (observed[j])
+            c[k++] = (pf_candidate){points[j][0], points[j][1], 0, -1};
+    }
+    if (pf_candidates_refine(gx, gy, radius, 3, c, k) != PF_OK)
+        return;
+    k = 0;
+    for (size_t j = 0; j < sd.n_points; j++)
+        if (observed[j]) {
+            points[j][0] = c[k].x;
+            points[j][1] = c[k++].y;
+        }
+    pf_shape_result r;
+    /* Degenerate, turned over or fitting the model worse (the edges nearby met at another
+     * corner, a sticker's, say): keep what the search found. */
+    if (pf_shape_fit(shape, &points[0][0], observed, &r) != PF_OK || !isfinite(r.score) ||
+        r.affine.chi2 > det->fit.affine.chi2)
+        return;
+    memcpy(det->fit.affine.map, r.affine.map, sizeof r.affine.map);
+    for (size_t j = 0; j < sd.n_points; j++)
+        for (int row = 0; row < 2; row++) {
+            double v = r.affine.map[row][sd.dim];
+            for (size_t a = 0; a < sd.dim; a++)
+                v += r.affine.map[row][a] * sd.points[j][a];
+            det->points[j][row] = observed[j] ? points[j][row] : v;
+        }
+}
+
 /* A search detection on a level, as an object in image pixels. */
 static void to_object(const pf_detection *det, const pf_shape *shape, double scale,
-                      pf_object *o)
+                      double rigidity, pf_object *o)
 {
     pf_shape_desc desc;
     pf_shape_describe(shape, &desc);
@@ -735,6 +784,7 @@ static void to_object(const pf_detection *det, const pf_shape *shape, double sca
     o->confidence = det->confidence;
     o->n_points = desc.n_points;
     o->level_scale = scale;
+    o->rigidity = rigidity;
     /* Level pixel u maps to image pixel (u + 0.5) / scale - 0.5: an affine map too. */
     for (size_t j = 0; j < desc.n_points; j++) {
         o->observed[j] = det->candidate[j] >= 0;
@@ -823,10 +873,11 @@ enum pf_status pf_detect(const pf_detector *d, const pf_image_view *view,
         res->timing.features_ms += hs.features_ms;
         res->timing.svm_ms += hs.svm_ms + hs.prefilter_ms;
         res->n_levels++;
-        /* The level's gradient, for the edge support of what the search proposes. */
+        /* The level's gradient, for the edge support of what the search proposes and to refine
+         * what it finds. */
         pf_image *gx = NULL, *gy = NULL;
         double grad_mean = 0;
-        if (st == PF_OK && options->min_edge_support > 0) {
+        if (st == PF_OK && (options->min_edge_support > 0 || options->refine_radius > 0)) {
             st = pf_gradient(level ? level : gray, &gx, &gy);
             if (st == PF_OK)
                 grad_mean = mean_magnitude(gx, gy);
@@ -887,8 +938,14 @@ enum pf_status pf_detect(const pf_detector *d, const pf_image_view *view,
             /* plausible() refuses anything larger, observed corners included. */
             sp.max_extent = MAX_LEVEL_SIZE * d->train_size * (1 + 1e-9);
             sp.seed_candidates = options->max_candidates;
+            sp.seed_members = options->seed_members;
+            /* The search's rigidity bar is lower than the reported objects': the best fit to a
+             * level's corners claims them, and when it is not rigid enough to report, those
+             * corners are not a cube; a bar as high inside the search would look further,
+             * among less likely fits of the same corners, and find mostly chance ones. */
             level_check lc;
-            level_check_init(&lc, d->shapes[s], d->train_size, options->min_rigidity, gx, gy,
+            level_check_init(&lc, d->shapes[s], d->train_size,
+                             fmin(options->search_rigidity, options->min_rigidity), gx, gy,
                              grad_mean, options->min_edge_support);
             sp.accept = level_accepts;
             sp.accept_user = &lc;
@@ -897,6 +954,9 @@ enum pf_status pf_detect(const pf_detector *d, const pf_image_view *view,
             pf_shape_desc sd;
             pf_shape_describe(d->shapes[s], &sd);
             for (size_t k = 0; k < n_det && st == PF_OK; k++) {
+                double rigid = lc.has_frame ? rigidity(&lc, &dets[k].fit.affine) : NAN;
+                if (options->refine_radius > 0)
+                    refine_detection(gx, gy, options->refine_radius, d->shapes[s], &dets[k]);
                 if (n_objects == cap_objects) {
                     pf_object *grown = realloc(objects, 2 * cap_objects * sizeof *grown);
                     if (!grown) {
@@ -906,7 +966,7 @@ enum pf_status pf_detect(const pf_detector *d, const pf_image_view *view,
                     objects = grown;
                     cap_objects *= 2;
                 }
-                to_object(&dets[k], d->shapes[s], scale, &objects[n_objects++]);
+                to_object(&dets[k], d->shapes[s], scale, rigid, &objects[n_objects++]);
             }
             /* The heatmap of the level that holds the best object so far. */
             if (st == PF_OK && options->keep_heatmap && n_det > 0 && dets[0].objective > best_score) {
@@ -939,16 +999,23 @@ enum pf_status pf_detect(const pf_detector *d, const pf_image_view *view,
         pf_detections_free(res);
         return st;
     }
-    /* Merge the levels: best first, an object overlapping a better one is dropped. */
+    /* Merge the levels: best first, an object overlapping a better one is dropped. Objects
+     * not rigid enough to report take part (their corners are best explained by no cube, on
+     * any level) and are dropped after. */
     qsort(objects, n_objects, sizeof *objects, compare_objects);
     size_t kept = 0;
-    for (size_t i = 0; i < n_objects && kept < options->max_objects; i++) {
+    for (size_t i = 0; i < n_objects; i++) {
         int dup = 0;
         for (size_t k = 0; k < kept && !dup; k++)
             dup = overlap(&objects[i], &objects[k]) > 0.3;
         if (!dup)
             objects[kept++] = objects[i];
     }
+    size_t reported = 0;
+    for (size_t i = 0; i < kept && reported < options->max_objects; i++)
+        if (!(objects[i].rigidity < options->min_rigidity)) /* NAN: no test */
+            objects[reported++] = objects[i];
+    kept = reported;
     res->objects = objects;
     res->n_objects = kept;
     res->timing.total_ms = pf__now_ms() - t_start;

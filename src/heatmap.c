@@ -333,3 +333,62 @@ enum pf_status pf_heatmap_candidates(const pf_image *heat, const pf_candidate_pa
     *count = kept;
     return PF_OK;
 }
+
+/* One Foerstner step around (px, py): false when the window holds no corner. */
+static int corner_step(const pf_image *gx, const pf_image *gy, double radius, double px,
+                       double py, double *qx, double *qy)
+{
+    const double r2max = radius * radius;
+    double a = 0, b = 0, c = 0, u = 0, v = 0;
+    const ptrdiff_t x0 = (ptrdiff_t)floor(px - radius), x1 = (ptrdiff_t)ceil(px + radius);
+    const ptrdiff_t y0 = (ptrdiff_t)floor(py - radius), y1 = (ptrdiff_t)ceil(py + radius);
+    for (ptrdiff_t y = y0 < 0 ? 0 : y0; y <= y1 && y < (ptrdiff_t)gx->height; y++)
+        for (ptrdiff_t x = x0 < 0 ? 0 : x0; x <= x1 && x < (ptrdiff_t)gx->width; x++) {
+            const double dx = (double)x - px, dy = (double)y - py, d2 = dx * dx + dy * dy;
+            if (d2 > r2max)
+                continue;
+            const double w = exp(-d2 / r2max);
+            const double g0 = gx->data[(size_t)y * gx->stride + (size_t)x];
+            const double g1 = gy->data[(size_t)y * gy->stride + (size_t)x];
+            const double p = w * g0 * g0, q = w * g0 * g1, r = w * g1 * g1;
+            a += p;
+            b += q;
+            c += r;
+            u += p * (double)x + q * (double)y;
+            v += q * (double)x + r * (double)y;
+        }
+    /* The structure tensor's eigenvalue ratio is above about 1e-3: edges of two directions. */
+    const double det = a * c - b * b, tr = a + c;
+    if (!(tr > 0) || !(det > 1e-3 * tr * tr))
+        return 0;
+    *qx = (c * u - b * v) / det;
+    *qy = (a * v - b * u) / det;
+    return 1;
+}
+
+enum pf_status pf_candidates_refine(const pf_image *gx, const pf_image *gy, double radius,
+                                    size_t iterations, pf_candidate *candidates, size_t n)
+{
+    if (!gx || !gy || !gx->data || !gy->data || (n > 0 && !candidates))
+        return PF_ERR_NULL;
+    if (!(radius >= 1 && radius <= 64) || gx->width != gy->width || gx->height != gy->height ||
+        gx->width == 0 || gx->height == 0)
+        return PF_ERR_ARG;
+    for (size_t i = 0; i < n; i++)
+        if (!isfinite(candidates[i].x) || !isfinite(candidates[i].y))
+            return PF_ERR_ARG;
+    for (size_t i = 0; i < n; i++) {
+        const double x = candidates[i].x, y = candidates[i].y;
+        double px = x, py = y;
+        for (size_t it = 0; it < iterations; it++) {
+            double qx, qy;
+            if (!corner_step(gx, gy, radius, px, py, &qx, &qy) || !(hypot(qx - x, qy - y) <= radius))
+                break;
+            px = qx;
+            py = qy;
+        }
+        candidates[i].x = px;
+        candidates[i].y = py;
+    }
+    return PF_OK;
+}

@@ -89,7 +89,8 @@ typedef struct search {
     double min_scale, max_scale; /* the map's mean singular value must lie between */
     bool scale_range;            /* whether that range excludes anything */
     double max_extent2;          /* observed candidates lie at most this far apart, squared */
-    size_t seed_limit;           /* seed members rank below this */
+    size_t seed_limit;           /* the first seed_members seed members rank below this */
+    size_t seed_members;         /* 1..dim + 1 */
     bool count_only;             /* phase 1 only counts the seeds one member short */
     double prefixes;             /* that count */
     double count_cap;            /* counting stops above this */
@@ -775,7 +776,14 @@ static void add_member(const search *s, seed *sd, size_t rank, size_t j)
     }
 }
 
-/* Whether an assignment's seed (see the top) has its members among the first seed_limit ranks. */
+/* Where the seed's member number t (from 0) must rank below. */
+static size_t member_limit(const search *s, size_t t)
+{
+    return t < s->seed_members ? s->seed_limit : s->n;
+}
+
+/* Whether an assignment's seed (see the top) has its first seed_members members among the first
+ * seed_limit ranks. */
 static bool seed_within(const search *s, const int *assign)
 {
     if (s->seed_limit >= s->n)
@@ -783,7 +791,7 @@ static bool seed_within(const search *s, const int *assign)
     seed sd;
     memset(&sd, 0, sizeof sd);
     unsigned char seen[PF_MAX_PARTS] = {0};
-    while (sd.t < s->dim + 1) {
+    while (sd.t < s->seed_members) {
         size_t j_next = s->m; /* the next observed point in rank order */
         for (size_t j = 0; j < s->m; j++)
             if (assign[j] >= 0 && !seen[j] && (j_next == s->m || assign[j] < assign[j_next]))
@@ -1134,9 +1142,9 @@ static void last_level(search *s, state *st, seed *sd)
     }
     if (nh == 0)
         return;
-    size_t start = sd->rank[d - 1] + 1;
+    size_t start = sd->rank[d - 1] + 1, limit = member_limit(s, d);
     double base_miss = -s->mu * (double)st->n_missing;
-    for (size_t r = start; r < s->seed_limit; r++) {
+    for (size_t r = start; r < limit; r++) {
         if (s->used[r] || !within_extent(s, st->assign, r))
             continue;
         double bound = bound_of(s), tol = tol_of(bound);
@@ -1228,8 +1236,8 @@ static void seed_level(search *s, state *st, seed *sd)
         else
             indep[n_indep++] = j;
     }
-    size_t start = t == 0 ? 0 : sd->rank[t - 1] + 1;
-    for (size_t r = start; r < s->seed_limit; r++) {
+    size_t start = t == 0 ? 0 : sd->rank[t - 1] + 1, limit = member_limit(s, t);
+    for (size_t r = start; r < limit; r++) {
         if (s->count_only && s->prefixes > s->count_cap)
             return;
         if (s->used[r] || !within_extent(s, st->assign, r))
@@ -1382,6 +1390,7 @@ void pf_search_params_default(pf_search_params *params)
     params->max_scale = INFINITY;
     params->max_extent = INFINITY;
     params->seed_candidates = 0;
+    params->seed_members = 0;
     params->accept = NULL;
     params->accept_user = NULL;
 }
@@ -1417,7 +1426,7 @@ enum pf_status pf_search(const pf_shape *shape, const pf_candidate *candidates, 
     if (!(params->confidence_weight >= 0) || !isfinite(params->confidence_weight) ||
         params->threshold == INFINITY || !(params->min_scale >= 0) ||
         !(params->max_scale >= params->min_scale) || isinf(params->min_scale) ||
-        !(params->max_extent > 0) ||
+        !(params->max_extent > 0) || params->seed_members > 4 ||
         (params->exhaustive != 0 && params->exhaustive != 1))
         return PF_ERR_ARG;
     for (size_t i = 0; i < n; i++)
@@ -1499,6 +1508,9 @@ enum pf_status pf_search(const pf_shape *shape, const pf_candidate *candidates, 
         s.seed_limit = params->seed_candidates > 0 && params->seed_candidates < s.n
                            ? params->seed_candidates
                            : s.n;
+        s.seed_members = params->seed_members > 0 && params->seed_members < s.dim + 1
+                             ? params->seed_members
+                             : s.dim + 1;
         s.fits = s.leaves = 0;
         if (s.n > 0) {
             state st;

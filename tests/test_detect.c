@@ -209,31 +209,52 @@ static void test_detects_rendered_cubes(void **state)
     plain_single_cube(&sp, 320, 240, 0.35);
     uint8_t *px = malloc(320 * 240 * 4);
     int found = 0, scenes = 0;
+    /* Refining the corners moves what was found, never what is found. */
+    pf_detect_options unrefined;
+    pf_detect_options_default(&unrefined);
+    unrefined.refine_radius = 0;
+    double error = 0, error_unrefined = 0;
     for (uint64_t seed = 77000; seed < 77012; seed++) {
         pf_synth_truth truth;
         assert_int_equal(pf_synth_render(&sp, seed, PF_RGBA8, px, 320 * 4, &truth), PF_OK);
         pf_image_view v = {px, 320, 240, 320 * 4, PF_RGBA8};
-        pf_detections *r;
+        pf_detections *r, *r0;
         assert_int_equal(pf_detect(d, &v, NULL, &r), PF_OK);
+        assert_int_equal(pf_detect(d, &v, &unrefined, &r0), PF_OK);
         scenes++;
         if (r->n_objects > 0 && corner_error(&r->objects[0], &truth.objects[0]) < 0.1 * truth.objects[0].size)
             found++;
         check_objects(r, 320, 240);
         assert_true(r->timing.total_ms >= r->timing.search_ms);
+        assert_int_equal(r->n_objects, r0->n_objects);
+        for (size_t k = 0; k < r->n_objects; k++) {
+            assert_true(r->objects[k].score == r0->objects[k].score);
+            assert_memory_equal(r->objects[k].observed, r0->objects[k].observed, 7);
+        }
+        if (r->n_objects > 0) {
+            error += corner_error(&r->objects[0], &truth.objects[0]);
+            error_unrefined += corner_error(&r0->objects[0], &truth.objects[0]);
+        }
         pf_detections_free(r);
+        pf_detections_free(r0);
     }
-    print_message("rendered plain cubes found: %d of %d\n", found, scenes);
+    print_message("rendered plain cubes found: %d of %d; mean corner error %.2f px refined, %.2f not\n",
+                  found, scenes, error / scenes, error_unrefined / scenes);
     assert_true(found >= scenes / 3);
+    assert_true(error < error_unrefined);
     free(px);
     pf_detector_free(d);
 }
 
-/* The best object's score on a 240 x 180 picture, every object checked. */
+/* The best object's score on a 240 x 180 picture, every object checked: each reported one
+ * rigid enough. */
 static double best_score(const pf_detector *d, const pf_image_view *v, const pf_detect_options *o)
 {
     pf_detections *r;
     assert_int_equal(pf_detect(d, v, o, &r), PF_OK);
     check_objects(r, 240, 180);
+    for (size_t k = 0; k < r->n_objects; k++)
+        assert_true(r->objects[k].rigidity >= o->min_rigidity && r->objects[k].rigidity <= 1);
     double best = r->n_objects ? r->objects[0].score : -INFINITY;
     pf_detections_free(r);
     return best;
@@ -241,7 +262,10 @@ static double best_score(const pf_detector *d, const pf_image_view *v, const pf_
 
 /* A tighter rigidity or edge-support bar only removes assignments from the search, so the best
  * object's score can only fall as the bar rises, and extra candidates only add some, so it can
- * only rise with them; values out of range are refused. */
+ * only rise with them; values out of range are refused. (With the search's rigidity bar below
+ * the reported one, a fit between the two claims its corners and is dropped, and a wider search
+ * may find such a fit where it found a cube before: the sweeps that widen the search set both
+ * bars alike.) */
 static void test_level_test_options(void **state)
 {
     (void)state;
@@ -267,6 +291,7 @@ static void test_level_test_options(void **state)
     /* Extra candidates only widen each level's search (the same seeds, more ways to complete
      * one): the best object's score can only rise with them. */
     pf_detect_options_default(&o);
+    o.search_rigidity = o.min_rigidity;
     o.max_candidates = 10;
     const size_t extras[3] = {0, 6, 18};
     double extra_best[3];
@@ -280,6 +305,7 @@ static void test_level_test_options(void **state)
     /* Likewise the edge support: 0 (off), the default, all nine edges. */
     pf_detect_options_default(&o);
     assert_true(o.min_edge_support > 0 && o.min_edge_support < 1);
+    o.search_rigidity = o.min_rigidity;
     o.max_candidates = 12;
     const double edge_bars[3] = {0, 0.6, 1};
     double edge_best[3];
@@ -298,6 +324,14 @@ static void test_level_test_options(void **state)
     o.min_edge_support = -0.1;
     assert_int_equal(pf_detect(d, &v, &o, &r), PF_ERR_ARG);
     o.min_edge_support = NAN;
+    assert_int_equal(pf_detect(d, &v, &o, &r), PF_ERR_ARG);
+    pf_detect_options_default(&o);
+    o.search_rigidity = 1.5;
+    assert_int_equal(pf_detect(d, &v, &o, &r), PF_ERR_ARG);
+    o.search_rigidity = NAN;
+    assert_int_equal(pf_detect(d, &v, &o, &r), PF_ERR_ARG);
+    pf_detect_options_default(&o);
+    o.seed_members = 5;
     assert_int_equal(pf_detect(d, &v, &o, &r), PF_ERR_ARG);
     free(px);
     pf_detector_free(d);
@@ -386,6 +420,12 @@ static void test_detect_bad_input(void **state)
     pf_detect_options_default(&o);
     o.extra_candidates = 10001;
     assert_int_equal(pf_detect(d, &v, &o, &r), PF_ERR_ARG);
+    const double bad_radii[] = {0.5, -1, 65, NAN, INFINITY};
+    for (size_t k = 0; k < sizeof bad_radii / sizeof *bad_radii; k++) {
+        pf_detect_options_default(&o);
+        o.refine_radius = bad_radii[k];
+        assert_int_equal(pf_detect(d, &v, &o, &r), PF_ERR_ARG);
+    }
     /* A flat image is fine: nothing in it. */
     pf_detect_options_default(&o);
     assert_int_equal(pf_detect(d, &v, &o, &r), PF_OK);

@@ -337,6 +337,80 @@ static void test_candidates_peaks_order_and_subpixel(void **state)
     pf_image_free(im);
 }
 
+#define PI 3.14159265358979323846
+
+/* An image of one or two wedges meeting at (cx, cy), edges at the given angles (radians),
+ * anti-aliased by 4 x 4 supersampling: intensity 0.2 outside, 0.9 in the first wedge
+ * (a0..a1) and 0.5 in the second (a1..a2, when a2 > a1). */
+static pf_image *wedges(size_t w, size_t h, double cx, double cy, double a0, double a1, double a2)
+{
+    pf_image *im;
+    pf_image_new(w, h, &im);
+    for (size_t y = 0; y < h; y++)
+        for (size_t x = 0; x < w; x++) {
+            double sum = 0;
+            for (int k = 0; k < 16; k++) {
+                double px = x - 0.375 + 0.25 * (k % 4) - cx, py = y - 0.375 + 0.25 * (k / 4) - cy;
+                double t = atan2(py, px);
+                while (t < a0)
+                    t += 2 * PI;
+                sum += t < a1 ? 0.9 : t < a2 ? 0.5 : 0.2;
+            }
+            im->data[y * im->stride + x] = (float)(sum / 16);
+        }
+    return im;
+}
+
+static void test_candidates_refine(void **state)
+{
+    (void)state;
+    const double cx = 30.3, cy = 24.7;
+    struct { double a0, a1, a2; } kinds[] = {
+        {0.2, 1.5, 0},         /* an L: a right-ish angle */
+        {-0.3, 0.9, 0},        /* a sharp one */
+        {0.1, 2.2, 4.0},       /* a Y: three regions */
+    };
+    for (size_t k = 0; k < sizeof kinds / sizeof *kinds; k++) {
+        pf_image *im = wedges(64, 52, cx, cy, kinds[k].a0, kinds[k].a1, kinds[k].a2), *gx, *gy;
+        assert_int_equal(pf_gradient(im, &gx, &gy), PF_OK);
+        /* Off by up to 2.5 pixels, as the heatmap's peaks are. */
+        pf_candidate c[4] = {{cx + 2, cy - 1.5, 1.0, 3}, {cx - 1.2, cy + 2.1, 0.5, -1},
+                             {cx + 0.4, cy + 0.3, 0.1, -1}, {cx - 2.5, cy, 0, -1}};
+        assert_int_equal(pf_candidates_refine(gx, gy, 4, 3, c, 4), PF_OK);
+        for (int i = 0; i < 4; i++)
+            assert_true(hypot(c[i].x - cx, c[i].y - cy) < 0.35);
+        assert_true(c[0].confidence == 1.0 && c[0].type == 3); /* only the position moves */
+        pf_image_free(im);
+        pf_image_free(gx);
+        pf_image_free(gy);
+    }
+    /* A straight edge or a flat patch holds no corner: candidates stay put. */
+    pf_image *edge = wedges(40, 40, 20, 20, 0, PI, 0), *gx, *gy;
+    assert_int_equal(pf_gradient(edge, &gx, &gy), PF_OK);
+    pf_candidate c[2] = {{20.5, 20.2, 0, -1}, {5.0, 5.0, 0, -1}}, keep[2];
+    memcpy(keep, c, sizeof c);
+    assert_int_equal(pf_candidates_refine(gx, gy, 4, 3, c, 2), PF_OK);
+    assert_memory_equal(c, keep, sizeof c);
+    /* Bad input changes nothing. */
+    assert_int_equal(pf_candidates_refine(NULL, gy, 4, 3, c, 2), PF_ERR_NULL);
+    assert_int_equal(pf_candidates_refine(gx, gy, 4, 3, NULL, 2), PF_ERR_NULL);
+    assert_int_equal(pf_candidates_refine(gx, gy, 4, 3, NULL, 0), PF_OK); /* nothing to move */
+    assert_int_equal(pf_candidates_refine(gx, gy, 0.5, 3, c, 2), PF_ERR_ARG);
+    assert_int_equal(pf_candidates_refine(gx, gy, 65, 3, c, 2), PF_ERR_ARG);
+    assert_int_equal(pf_candidates_refine(gx, gy, NAN, 3, c, 2), PF_ERR_ARG);
+    pf_candidate bad[2] = {{20.5, 20.2, 0, -1}, {NAN, 5, 0, -1}};
+    assert_int_equal(pf_candidates_refine(gx, gy, 4, 3, bad, 2), PF_ERR_ARG);
+    assert_true(bad[0].x == 20.5 && bad[0].y == 20.2); /* checked before any moves */
+    pf_image *small;
+    pf_image_new(10, 40, &small);
+    assert_int_equal(pf_candidates_refine(gx, small, 4, 3, c, 2), PF_ERR_ARG);
+    assert_memory_equal(c, keep, sizeof c);
+    pf_image_free(small);
+    pf_image_free(edge);
+    pf_image_free(gx);
+    pf_image_free(gy);
+}
+
 static void test_candidates_plateaus_and_ties(void **state)
 {
     (void)state;
@@ -380,6 +454,7 @@ int main(void)
         cmocka_unit_test(test_heatmap_bad_input),
         cmocka_unit_test(test_candidates_peaks_order_and_subpixel),
         cmocka_unit_test(test_candidates_plateaus_and_ties),
+        cmocka_unit_test(test_candidates_refine),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -285,7 +285,7 @@ static void test_seed_candidates(void **state)
         assert_int_equal(pf_shape_cube(dim, &shape), PF_OK);
         pf_shape_desc d;
         pf_shape_describe(shape, &d);
-        int changed = 0, instances = dim == 2 ? 150 : 60;
+        int changed = 0, widened = 0, instances = dim == 2 ? 150 : 60;
         for (int t = 0; t < instances; t++) {
             size_t n = 6 + (size_t)(urand() * (dim == 2 ? 4 : 3));
             pf_candidate c[16];
@@ -305,10 +305,19 @@ static void test_seed_candidates(void **state)
             p.seed_candidates = dim + 1 + (size_t)(urand() * (double)(n - dim - 1));
             size_t nb = brute_equals_fast(shape, c, n, &p, brute, fast);
             changed += na > 0 && (nb == 0 || !same_assignment(&brute[0], &all[0], 7));
+            /* Only the seed's first members limited: a larger domain, the same agreement. */
+            p.seed_members = 1 + (size_t)(urand() * (double)dim);
+            pf_detection brute_m[2], fast_m[2];
+            size_t nm = brute_equals_fast(shape, c, n, &p, brute_m, fast_m);
+            assert_true(nm >= (nb > 0));
+            if (nb > 0)
+                assert_true(brute_m[0].objective >= brute[0].objective - 1e-9 * (1 + fabs(brute[0].objective)));
+            widened += nm > 0 && (nb == 0 || brute_m[0].objective > brute[0].objective + 1e-9);
         }
-        print_message("      dim %zu: %d of %d instances changed by the seed limit\n", dim,
-                      changed, instances);
+        print_message("      dim %zu: %d of %d instances changed by the seed limit, %d widened by "
+                      "limiting fewer members\n", dim, changed, instances, widened);
         assert_true(changed > 0);
+        assert_true(widened > 0);
         pf_shape_free(shape);
     }
 }
@@ -520,6 +529,9 @@ static void test_bad_input(void **state)
     assert_int_equal(pf_search(shape, c, 8, &q, det, 2, &nd, NULL), PF_ERR_ARG);
     q = p;
     q.exhaustive = 2;
+    assert_int_equal(pf_search(shape, c, 8, &q, det, 2, &nd, NULL), PF_ERR_ARG);
+    q = p;
+    q.seed_members = 5;
     assert_int_equal(pf_search(shape, c, 8, &q, det, 2, &nd, NULL), PF_ERR_ARG);
     c[3].x = NAN;
     assert_int_equal(pf_search(shape, c, 8, &p, det, 2, &nd, NULL), PF_ERR_ARG);

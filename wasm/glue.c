@@ -112,7 +112,8 @@ static char *finish(text_buf *b)
 #define OPTION_LIST(X)                                                                       \
     X(min_size) X(max_size) X(level_ratio) X(max_candidates) X(candidate_threshold)           \
     X(min_distance) X(max_missing) X(threshold) X(confidence_weight) X(max_objects) X(step)      \
-    X(cascade) X(exact) X(keep_heatmap) X(min_rigidity) X(min_edge_support) X(extra_candidates)
+    X(cascade) X(exact) X(keep_heatmap) X(min_rigidity) X(min_edge_support) X(extra_candidates) \
+    X(refine_radius) X(search_rigidity) X(seed_members)
 
 #define OPTION_NAME(name) #name ","
 #define OPTION_INDEX(name) OPT_##name,
@@ -169,6 +170,9 @@ EXPORT int pfw_detect(const pf_detector *detector, const uint8_t *rgba, size_t w
     set_double(&o.min_rigidity, opts[OPT_min_rigidity]);
     set_double(&o.min_edge_support, opts[OPT_min_edge_support]);
     set_count(&o.extra_candidates, opts[OPT_extra_candidates], SIZE_MAX);
+    set_double(&o.refine_radius, opts[OPT_refine_radius]);
+    set_double(&o.search_rigidity, opts[OPT_search_rigidity]);
+    set_count(&o.seed_members, opts[OPT_seed_members], SIZE_MAX);
     size_t stride = width * 4;
     if (width != 0 && stride / 4 != width)
         return PF_ERR_SIZE;
@@ -195,6 +199,8 @@ EXPORT char *pfw_detections_json(const pf_detections *r)
         put_num(&b, o->shape_score);
         put_str(&b, ",\"confidence\":");
         put_num(&b, o->confidence);
+        put_str(&b, ",\"rigidity\":");
+        put_num(&b, o->rigidity);
         put_str(&b, ",\"levelScale\":");
         put_num(&b, o->level_scale);
         put_str(&b, ",\"points\":[");

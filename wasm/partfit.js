@@ -35,6 +35,7 @@
     confidenceWeight: 'confidence_weight', maxObjects: 'max_objects', step: 'step', cascade: 'cascade',
     exact: 'exact', heatmap: 'keep_heatmap', minRigidity: 'min_rigidity',
     minEdgeSupport: 'min_edge_support', extraCandidates: 'extra_candidates',
+    refineRadius: 'refine_radius', searchRigidity: 'search_rigidity', seedMembers: 'seed_members',
   };
 
   // Synthetic scene effects, as in the header's PF_SYNTH_* bits.
@@ -104,9 +105,9 @@
 
       /*
        * image: {data, width, height} with RGBA bytes (an ImageData, or the same shape).
-       * opts: minSize, maxSize, levelRatio, maxCandidates (K), extraCandidates, candidateThreshold, minDistance,
+       * opts: minSize, maxSize, levelRatio, maxCandidates (K), extraCandidates, seedMembers, candidateThreshold, minDistance,
        * maxMissing, threshold, confidenceWeight, maxObjects, step, cascade, exact, minRigidity,
-       * minEdgeSupport, heatmap (and the heatmap's colour range: heatmapRange [lo, hi],
+       * searchRigidity, minEdgeSupport, refineRadius, heatmap (and the heatmap's colour range: heatmapRange [lo, hi],
        * default [-0.8, 1]).
        */
       detect(image, opts = {}) {

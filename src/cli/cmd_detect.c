@@ -23,13 +23,19 @@ static const char detect_usage[] =
     "  --threshold T        detection threshold on the search objective (default: the bundle's)\n"
     "  -K N                 candidates a pyramid level that may seed a cube (default 12)\n"
     "  --extra-candidates N weaker ones a level that may only complete one (default 18)\n"
+    "  --seed-members N     how many of a cube's seed corners must be among the K (default\n"
+    "                       all; 3 finds more cubes at about twice the search's time)\n"
     "  --max-missing N      corners a cube may miss (default 3)\n"
     "  --beta B             weight of the corners' SVM margins against the shape score (default 1)\n"
     "  --step N             heatmap grid step (default 2)\n"
-    "  --min-rigidity R     least rigidity of a cube's fitted camera, 0..1 (default 0.7;\n"
-    "                       0 accepts any affine camera, for boxes of other proportions)\n"
+    "  --min-rigidity R     least rigidity of a reported cube's fitted camera, 0..1 (default\n"
+    "                       0.9; 0 accepts any affine camera, for boxes of other proportions)\n"
+    "  --search-rigidity R  the search's own bar (default 0.7): fits between the two claim\n"
+    "                       their corners and are not reported\n"
     "  --min-edge-support F the least fraction of a cube's nine edges the image must show\n"
     "                       (default 0.6; 0 skips the test)\n"
+    "  --refine-radius R    a found cube's corners move onto where the edges nearby meet,\n"
+    "                       within R level pixels (default 3; 0 keeps the heatmap's peaks)\n"
     "  --min-size F --max-size F   cube sizes searched, over the image's shorter side\n"
     "                       (default 0.2 and 0.9)\n"
     "  --full               the full heatmap instead of the cascade\n"
@@ -93,8 +99,12 @@ void cli_print_detections_json(FILE *out, const char *image, size_t width, size_
         const pf_object *o = &r->objects[i];
         fprintf(out, "%s{\"model\": ", i ? ", " : "");
         json_string(out, o->model);
-        fprintf(out, ", \"score\": %.6g, \"shape_score\": %.6g, \"confidence\": %.6g, \"points\": [",
+        fprintf(out, ", \"score\": %.6g, \"shape_score\": %.6g, \"confidence\": %.6g, ",
                 o->score, o->shape_score, o->confidence);
+        if (isfinite(o->rigidity))
+            fprintf(out, "\"rigidity\": %.4f, \"points\": [", o->rigidity);
+        else
+            fprintf(out, "\"rigidity\": null, \"points\": [");
         for (size_t j = 0; j < o->n_points; j++)
             fprintf(out, "%s[%.2f, %.2f]", j ? ", " : "", o->points[j][0], o->points[j][1]);
         fprintf(out, "], \"observed\": [");
@@ -191,12 +201,18 @@ int cmd_detect(int argc, char **argv)
             opt.confidence_weight = atof(argv[++i]);
         } else if (v && !strcmp(a, "--min-edge-support")) {
             opt.min_edge_support = atof(argv[++i]);
+        } else if (v && !strcmp(a, "--refine-radius")) {
+            opt.refine_radius = atof(argv[++i]);
+        } else if (v && !strcmp(a, "--search-rigidity")) {
+            opt.search_rigidity = atof(argv[++i]);
         } else if (v && !strcmp(a, "--min-rigidity")) {
             opt.min_rigidity = atof(argv[++i]);
         } else if (v && !strcmp(a, "--step")) {
             opt.step = strtoul(argv[++i], NULL, 10);
         } else if (v && !strcmp(a, "-K")) {
             opt.max_candidates = strtoul(argv[++i], NULL, 10);
+        } else if (v && !strcmp(a, "--seed-members")) {
+            opt.seed_members = strtoul(argv[++i], NULL, 10);
         } else if (v && !strcmp(a, "--extra-candidates")) {
             opt.extra_candidates = strtoul(argv[++i], NULL, 10);
         } else if (v && !strcmp(a, "--max-missing")) {

@@ -417,6 +417,7 @@ int cmd_fit(int argc, char **argv)
             o->score = found[k].objective;
             o->shape_score = found[k].fit.score;
             o->confidence = found[k].confidence;
+            o->rigidity = NAN; /* the search alone tests none */
             o->n_points = d.n_points;
             memcpy(o->points, found[k].points, sizeof o->points);
             for (size_t j = 0; j < d.n_points; j++)

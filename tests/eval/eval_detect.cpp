@@ -135,6 +135,7 @@ int main(int argc, char **argv)
         else if (a == "--synth") n_synth = strtoul(argv[i + 1], NULL, 10);
         else if (a == "--threshold") opt.threshold = atof(argv[i + 1]);
         else if (a == "-K") opt.max_candidates = strtoul(argv[i + 1], NULL, 10);
+        else if (a == "--seed-members") opt.seed_members = strtoul(argv[i + 1], NULL, 10);
         else if (a == "--extra-candidates") opt.extra_candidates = strtoul(argv[i + 1], NULL, 10);
         else if (a == "--beta") opt.confidence_weight = atof(argv[i + 1]);
         else if (a == "--step") opt.step = strtoul(argv[i + 1], NULL, 10);
@@ -143,9 +144,11 @@ int main(int argc, char **argv)
         else if (a == "--level-ratio") opt.level_ratio = atof(argv[i + 1]);
         else if (a == "--min-distance") opt.min_distance = atof(argv[i + 1]);
         else if (a == "--min-rigidity") opt.min_rigidity = atof(argv[i + 1]);
+        else if (a == "--search-rigidity") opt.search_rigidity = atof(argv[i + 1]);
         else if (a == "--candidate-threshold") opt.candidate_threshold = atof(argv[i + 1]);
         else if (a == "--max-missing") opt.max_missing = strtoul(argv[i + 1], NULL, 10);
         else if (a == "--min-edge-support") opt.min_edge_support = atof(argv[i + 1]);
+        else if (a == "--refine-radius") opt.refine_radius = atof(argv[i + 1]);
         else { fprintf(stderr, "eval_detect: unknown option %s\n", argv[i]); return 2; }
     }
     pf_detector *det;

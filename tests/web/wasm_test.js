@@ -101,8 +101,8 @@ test('det.info gives the threshold detection uses by default', {skip: !fs.exists
   const pf = await partfit();
   const det = pf.loadDetector(fs.readFileSync(MODEL));
   try {
-    // The shipped bundle names none: the search's own default, so a page can start from it.
-    assert.equal(det.info.thresholdFromBundle, false);
+    // The shipped bundle names its own (make bundle), so a page can start from it.
+    assert.equal(det.info.thresholdFromBundle, true);
     assert.ok(Number.isFinite(det.info.threshold) && det.info.threshold > 0);
     const scene = pf.synth({seed: 21, width: 320, height: 240});
     const opts = {maxCandidates: 12, maxMissing: 2, minSize: 0.3, minRigidity: 0, minEdgeSupport: 0};
@@ -219,6 +219,9 @@ test('bad input gives the core\'s status', async () => {
   assert.equal(statusOf(() => det.detect(image, {maxCandidates: 0})), 2);
   assert.equal(statusOf(() => det.detect(image, {maxCandidates: 2.5})), 2);
   assert.equal(statusOf(() => det.detect(image, {extraCandidates: -1})), 2);
+  assert.equal(statusOf(() => det.detect(image, {refineRadius: 0.5})), 2);
+  assert.equal(statusOf(() => det.detect(image, {searchRigidity: 2})), 2);
+  assert.equal(statusOf(() => det.detect(image, {seedMembers: 5})), 2);
   assert.equal(statusOf(() => det.detect(image, {maxMissing: 99})), 2);
   assert.equal(statusOf(() => det.detect(image, {minSize: -1})), 2);
   assert.equal(det.detect(image, {threshold: NaN}).objects.length, 0, 'a blank picture holds no cube');
