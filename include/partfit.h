@@ -958,6 +958,13 @@ typedef struct pf_search_params {
      * restricted to accepted assignments. Default NULL: every assignment is accepted. */
     int (*accept)(const struct pf_detection *detection, void *user);
     void *accept_user;
+    /* Optional, with accept: whether accept() could take an assignment whose map's linear part
+     * (2 x dim, the rest 0) lies within delta of this one's (Frobenius norm); 0 says none, and
+     * the search prunes every assignment the branch and bound knows to be that near (it asks
+     * at partial fits, where the objective bounds how far completions move the map). It must
+     * answer 1 whenever accept() might: the search stays exact only then. The detector's
+     * rigidity test prunes so. Default NULL. */
+    int (*accept_near)(const double linear[2][3], double delta, void *user);
 } pf_search_params;
 
 typedef struct pf_detection {

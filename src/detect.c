@@ -627,6 +627,7 @@ typedef struct level_check {
     double train_size;
     int has_frame;
     double frame[3][3]; /* columns: the model's edges from the front vertex to 1, 3 and 5 */
+    double frame_norm;  /* its Frobenius norm, at least its 2-norm */
     double min_rigidity;
     /* Edge support (cube models): the level's gradient and its mean magnitude. */
     const pf_image *gx, *gy;
@@ -696,16 +697,42 @@ static void level_check_init(level_check *lc, const pf_shape *shape, double trai
     for (int a = 0; a < 3; a++)
         for (int e = 0; e < 3; e++)
             lc->frame[a][e] = sd.points[2 * e + 1][a] - sd.points[0][a];
+    /* The frame's 2-norm: the square root of F^T F's largest eigenvalue, in closed form (the
+     * trigonometric solution of a symmetric 3 x 3 matrix's characteristic cubic), with a margin
+     * for rounding, and never above the Frobenius norm (which bounds it too). */
+    double A[3][3] = {{0}}, f2 = 0;
+    for (int a = 0; a < 3; a++)
+        for (int b = 0; b < 3; b++)
+            for (int k = 0; k < 3; k++)
+                A[a][b] += lc->frame[k][a] * lc->frame[k][b];
+    for (int a = 0; a < 3; a++)
+        f2 += A[a][a];
+    double off = A[0][1] * A[0][1] + A[0][2] * A[0][2] + A[1][2] * A[1][2], q = f2 / 3;
+    double p2 = (A[0][0] - q) * (A[0][0] - q) + (A[1][1] - q) * (A[1][1] - q) +
+                (A[2][2] - q) * (A[2][2] - q) + 2 * off;
+    double top = q;
+    if (p2 > 0) {
+        double p = sqrt(p2 / 6), B[3][3];
+        for (int a = 0; a < 3; a++)
+            for (int b = 0; b < 3; b++)
+                B[a][b] = (A[a][b] - (a == b ? q : 0)) / p;
+        double det = B[0][0] * (B[1][1] * B[2][2] - B[1][2] * B[2][1]) -
+                     B[0][1] * (B[1][0] * B[2][2] - B[1][2] * B[2][0]) +
+                     B[0][2] * (B[1][0] * B[2][1] - B[1][1] * B[2][0]);
+        double r = fmax(-1, fmin(1, det / 2));
+        top = q + 2 * p * cos(acos(r) / 3);
+    }
+    lc->frame_norm = fmin(sqrt(f2), sqrt(fmax(top, 0)) * (1 + 1e-9) + 1e-12 * sqrt(f2));
 }
 
-/* The ratio of the singular values of the map's linear part times the cube's edge frame. */
-static double rigidity(const level_check *lc, const pf_affine_result *a)
+/* The singular values of a linear part (2 x 3) times the cube's edge frame. */
+static void frame_singular(const level_check *lc, const double (*map)[4], double *big, double *small)
 {
     double N[2][3] = {{0}};
     for (int r = 0; r < 2; r++)
         for (int e = 0; e < 3; e++)
             for (int k = 0; k < 3; k++)
-                N[r][e] += a->map[r][k] * lc->frame[k][e];
+                N[r][e] += map[r][k] * lc->frame[k][e];
     double p = 0, q = 0, c = 0;
     for (int e = 0; e < 3; e++) {
         p += N[0][e] * N[0][e];
@@ -713,8 +740,33 @@ static double rigidity(const level_check *lc, const pf_affine_result *a)
         c += N[1][e] * N[1][e];
     }
     double mid = 0.5 * (p + c), half = hypot(0.5 * (p - c), q);
-    double big = mid + half, small = mid - half;
-    return big > 0 && small > 0 ? sqrt(small / big) : 0;
+    *big = sqrt(mid + half);
+    *small = mid - half > 0 ? sqrt(mid - half) : 0;
+}
+
+/* The ratio of the singular values of the map's linear part times the cube's edge frame. */
+static double rigidity(const level_check *lc, const pf_affine_result *a)
+{
+    double big, small;
+    frame_singular(lc, (const double(*)[4])a->map, &big, &small);
+    return big > 0 && small > 0 ? small / big : 0;
+}
+
+/* For the search: could a map within delta of this linear part be rigid enough? The frame's
+ * product moves by at most delta |frame|_2 in the 2-norm, and so does each singular value
+ * (Weyl), so the ratio is at most (small + eps) / (big - eps). */
+static int level_accepts_near(const double linear[2][3], double delta, void *user)
+{
+    const level_check *lc = user;
+    if (!lc->has_frame || lc->min_rigidity <= 0)
+        return 1;
+    double map[2][4] = {{0}}, big, small;
+    for (int r = 0; r < 2; r++)
+        for (int k = 0; k < 3; k++)
+            map[r][k] = linear[r][k];
+    frame_singular(lc, (const double(*)[4])map, &big, &small);
+    double eps = delta * lc->frame_norm * (1 + 1e-9) + 1e-12 * big;
+    return big <= eps || small + eps >= lc->min_rigidity * (big - eps);
 }
 
 static int level_accepts(const pf_detection *det, void *user)
@@ -948,6 +1000,7 @@ enum pf_status pf_detect(const pf_detector *d, const pf_image_view *view,
                              fmin(options->search_rigidity, options->min_rigidity), gx, gy,
                              grad_mean, options->min_edge_support);
             sp.accept = level_accepts;
+            sp.accept_near = level_accepts_near;
             sp.accept_user = &lc;
             size_t n_det = 0;
             st = pf_search(d->shapes[s], cand, n_cand, &sp, dets, options->max_objects, &n_det, NULL);

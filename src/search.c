@@ -96,6 +96,7 @@ typedef struct search {
     double count_cap;            /* counting stops above this */
     int (*accept)(const pf_detection *, void *);
     void *accept_user;
+    int (*accept_near)(const double[2][3], double, void *);
     double floor_F;      /* this pass looks only at assignments with F >= floor_F */
     size_t n;            /* active candidates, by rank */
     cand *c;
@@ -607,6 +608,9 @@ again:
             if (o != sh->orient_sign && dmax * s->orient_norm * (1 + 1e-9) < margin)
                 return;
         }
+        if (s->accept_near && isfinite(dmax) &&
+            !s->accept_near((const double(*)[3])f.L, dmax * (1 + 1e-9), s->accept_user))
+            return;
         if (isfinite(smax)) {
             double budget = 2 * gamma * smax - r;
             if (budget < 0)
@@ -1050,6 +1054,9 @@ static bool seed_check(search *s, const cand *z1, const double Zd[2][3], const p
                 return false;
         }
     }
+    if (s->accept_near && isfinite(dmax) &&
+        !s->accept_near((const double(*)[3])L, dmax * (1 + 1e-9), s->accept_user))
+        return false;
     double budget = 2 * gamma * smax * (1 + 1e-9);
     double K = (double)n_others, value[PF_MAX_PARTS];
     memcpy(value, g, n_others * sizeof *g);
@@ -1393,6 +1400,7 @@ void pf_search_params_default(pf_search_params *params)
     params->seed_members = 0;
     params->accept = NULL;
     params->accept_user = NULL;
+    params->accept_near = NULL;
 }
 
 double pf_search_count(size_t m, size_t n, size_t max_missing)
@@ -1447,6 +1455,7 @@ enum pf_status pf_search(const pf_shape *shape, const pf_candidate *candidates, 
     s.max_extent2 = params->max_extent * params->max_extent; /* INFINITY stays */
     s.accept = params->accept;
     s.accept_user = params->accept_user;
+    s.accept_near = params->accept ? params->accept_near : NULL;
     s.mu = shape->missing_penalty;
     s.offset = s.mu * ((double)s.m - (double)s.dim - 1);
     /* The default: two points beyond what any map fits, each fitting well. */

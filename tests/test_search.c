@@ -274,6 +274,100 @@ static void test_scale_range_and_accept(void **state)
     }
 }
 
+/* A test of the map alone, as the detector's rigidity: the linear part's singular values (of
+ * its 2 x dim matrix) no further apart than a ratio. */
+typedef struct {
+    double bar;
+    int near_calls, near_refused;
+} ratio_rule;
+
+static void linear_singular(const double (*L)[3], double *big, double *small)
+{
+    double p = 0, q = 0, c = 0;
+    for (int a = 0; a < 3; a++) {
+        p += L[0][a] * L[0][a];
+        q += L[0][a] * L[1][a];
+        c += L[1][a] * L[1][a];
+    }
+    double mid = 0.5 * (p + c), half = hypot(0.5 * (p - c), q);
+    *big = sqrt(mid + half);
+    *small = mid - half > 0 ? sqrt(mid - half) : 0;
+}
+
+static int ratio_accept(const pf_detection *det, void *user)
+{
+    const ratio_rule *rule = user;
+    double L[2][3] = {{0}}, big, small;
+    for (int r = 0; r < 2; r++)
+        for (size_t a = 0; a < det->fit.affine.dim; a++)
+            L[r][a] = det->fit.affine.map[r][a];
+    linear_singular((const double(*)[3])L, &big, &small);
+    return big > 0 && small >= rule->bar * big;
+}
+
+/* Weyl: each singular value moves by at most the change's 2-norm, at most delta. */
+static int ratio_accept_near(const double L[2][3], double delta, void *user)
+{
+    ratio_rule *rule = user;
+    double big, small;
+    linear_singular(L, &big, &small);
+    rule->near_calls++;
+    int ok = big <= delta || small + delta >= rule->bar * (big - delta);
+    rule->near_refused += !ok;
+    return ok;
+}
+
+/* accept_near prunes by the caller's test and the search stays exact: the brute force (which
+ * never asks it) and the branch and bound agree; with accept_near the search does less. */
+static void test_accept_near(void **state)
+{
+    (void)state;
+    for (size_t dim = 2; dim <= 3; dim++) {
+        pf_shape *shape;
+        assert_int_equal(pf_shape_cube(dim, &shape), PF_OK);
+        pf_shape_desc d;
+        pf_shape_describe(shape, &d);
+        int changed = 0, refused = 0, instances = dim == 2 ? 120 : 60;
+        double fits_near = 0, fits_plain = 0;
+        for (int t = 0; t < instances; t++) {
+            size_t n = 6 + (size_t)(urand() * (dim == 2 ? 3 : 2));
+            pf_candidate c[16];
+            int truth[16];
+            instance(&d, n, (int)(urand() * 3), 0.01 + 0.03 * urand(), c, truth, false);
+            pf_search_params p;
+            pf_search_params_default(&p);
+            p.threshold = t % 2 ? -INFINITY : NAN;
+            pf_detection free_best;
+            size_t n_free;
+            assert_int_equal(pf_search(shape, c, n, &p, &free_best, 1, &n_free, NULL), PF_OK);
+            ratio_rule rule = {0.4 + 0.55 * urand(), 0, 0};
+            p.accept = ratio_accept;
+            p.accept_user = &rule;
+            pf_detection plain[2];
+            size_t np;
+            pf_search_stats st;
+            assert_int_equal(pf_search(shape, c, n, &p, plain, 2, &np, &st), PF_OK);
+            fits_plain += st.fits;
+            p.accept_near = ratio_accept_near;
+            pf_detection brute[2], fast[2];
+            size_t nb = brute_equals_fast(shape, c, n, &p, brute, fast);
+            assert_int_equal(nb, np);
+            assert_int_equal(pf_search(shape, c, n, &p, fast, 2, &np, &st), PF_OK);
+            fits_near += st.fits;
+            for (size_t k = 0; k < nb; k++)
+                assert_true(ratio_accept(&fast[k], &rule));
+            changed += n_free > 0 && (nb == 0 || !same_assignment(&brute[0], &free_best, 7));
+            refused += rule.near_refused > 0;
+        }
+        print_message("      dim %zu: %d of %d instances changed by the test, %d pruned by "
+                      "accept_near; fits %.0f with it, %.0f without\n",
+                      dim, changed, instances, refused, fits_near, fits_plain);
+        assert_true(changed > 0 && refused > 0);
+        assert_true(fits_near <= fits_plain);
+        pf_shape_free(shape);
+    }
+}
+
 /* Seeds from the most confident candidates only: brute force over the same domain (every
  * assignment whose seed lies among them) finds what the branch and bound finds; a limit of n
  * or more is no limit. */
@@ -565,6 +659,7 @@ int main(void)
         cmocka_unit_test(test_part_types),
         cmocka_unit_test(test_scale_range_and_accept),
         cmocka_unit_test(test_seed_candidates),
+        cmocka_unit_test(test_accept_near),
         cmocka_unit_test(test_invariance),
         cmocka_unit_test(test_two_objects),          cmocka_unit_test(test_deterministic),
         cmocka_unit_test(test_count),                cmocka_unit_test(test_bad_input),
