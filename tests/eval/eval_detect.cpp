@@ -133,6 +133,7 @@ int main(int argc, char **argv)
         if (a == "--model") model = argv[i + 1];
         else if (a == "--real") real.push_back(argv[i + 1]);
         else if (a == "--synth") n_synth = strtoul(argv[i + 1], NULL, 10);
+        else if (a == "--seed") seed = strtoull(argv[i + 1], NULL, 10);
         else if (a == "--threshold") opt.threshold = atof(argv[i + 1]);
         else if (a == "-K") opt.max_candidates = strtoul(argv[i + 1], NULL, 10);
         else if (a == "--seed-members") opt.seed_members = strtoul(argv[i + 1], NULL, 10);
