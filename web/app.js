@@ -405,7 +405,9 @@
       li.querySelector('.score').textContent = o.score.toFixed(2);
       li.querySelector('.name').textContent = o.model;
       li.querySelector('.detail').textContent = `corners ${o.confidence.toFixed(2)} + shape ${o.shapeScore.toFixed(2)} · ` +
-        `${seen} of ${o.points.length} corners found · level ×${o.levelScale.toFixed(2)}`;
+        `${seen} of ${o.points.length} corners found` +
+        (o.rigidity === null ? '' : ` · rigidity ${o.rigidity.toFixed(2)}`) +
+        ` · level ×${o.levelScale.toFixed(2)}`;
       list.append(li);
     }
   }
