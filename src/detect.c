@@ -636,10 +636,14 @@ typedef struct level_check {
 
 static double mean_magnitude(const pf_image *gx, const pf_image *gy)
 {
+    /* sqrt, not hypot: a float gradient's square cannot overflow a double, and hypot's care
+     * cost 5% of a detection here. */
     double sum = 0;
     for (size_t y = 0; y < gx->height; y++)
-        for (size_t x = 0; x < gx->width; x++)
-            sum += hypot(gx->data[y * gx->stride + x], gy->data[y * gy->stride + x]);
+        for (size_t x = 0; x < gx->width; x++) {
+            double u = gx->data[y * gx->stride + x], v = gy->data[y * gy->stride + x];
+            sum += sqrt(u * u + v * v);
+        }
     return sum / ((double)gx->width * (double)gx->height);
 }
 

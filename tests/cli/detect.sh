@@ -1,0 +1,55 @@
+#!/bin/sh
+# partfit detect from the command line: the demo scene's cube, the JSON layout, the options
+# that decide what is reported, and errors.
+set -eu
+tool=${PARTFIT_TOOL:-build/partfit}
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+
+# The demo's scene (seed 23): one Rubik cube, cut by the top edge, 6 of its 7 corners in view.
+"$tool" synth --n 1 --seed 23 --out "$tmp" > /dev/null
+scene="$tmp/scene_00000.png"
+"$tool" detect --json --overlay "$tmp/overlay.png" "$scene" > "$tmp/out.json"
+grep -q '"detections": \[{"model": "cube"' "$tmp/out.json"
+grep -q '"observed": \[true, true, true, true, true, true, false\]' "$tmp/out.json"
+grep -q '"timing_ms": {"features": ' "$tmp/out.json"
+test -s "$tmp/overlay.png"
+# One object, reported because its camera is rigid (above the default bar of 0.9).
+test "$(grep -o '"model": "cube"' "$tmp/out.json" | wc -l)" -eq 1
+rigidity=$(sed -n 's/.*"rigidity": \([0-9.]*\).*/\1/p' "$tmp/out.json")
+awk -v r="$rigidity" 'BEGIN { exit !(r >= 0.9 && r <= 1) }'
+score=$(sed -n 's/.*"score": \([0-9.]*\),.*/\1/p' "$tmp/out.json")
+
+# A bar above its rigidity reports nothing; the search's own bar set as high as well.
+"$tool" detect --json --min-rigidity 0.999 "$scene" | grep -q '"detections": \[\]'
+"$tool" detect --json --min-rigidity 0.999 --search-rigidity 0.999 "$scene" | grep -q '"detections": \[\]'
+
+# Refinement moves the corners, not the score or what was found.
+"$tool" detect --json --refine-radius 0 "$scene" > "$tmp/raw.json"
+grep -q "\"score\": $score," "$tmp/raw.json"
+grep -q '"observed": \[true, true, true, true, true, true, false\]' "$tmp/raw.json"
+pts() { sed -n 's/.*"points": \(\[\[[^]]*\]\(, \[[^]]*\]\)*\]\).*/\1/p' "$1"; }
+test "$(pts "$tmp/out.json")" != "$(pts "$tmp/raw.json")"
+
+# Three seed members: the same cube found (a wider search can only score it as well or better).
+"$tool" detect --json --seed-members 3 "$scene" | grep -q '"observed": \[true, true, true, true, true, true, false\]'
+
+# Two images: one JSON object a line.
+"$tool" detect --json --quiet "$scene" "$scene" > "$tmp/two.json"
+test "$(wc -l < "$tmp/two.json")" -eq 2
+
+# Errors: a clear message and a non-zero exit, nothing on stdout.
+for bad in "--refine-radius 0.5" "--refine-radius 100" "--seed-members 5" "--search-rigidity 2" \
+           "--min-rigidity -1"; do
+    # shellcheck disable=SC2086
+    if "$tool" detect --json $bad "$scene" > "$tmp/bad.out" 2> "$tmp/bad.err"; then
+        echo "detect accepted $bad"; exit 1
+    fi
+    grep -q "out of range" "$tmp/bad.err"
+    test ! -s "$tmp/bad.out"
+done
+if "$tool" detect "$tmp/missing.png" > /dev/null 2> "$tmp/missing.err"; then
+    echo "detect read a missing file"; exit 1
+fi
+grep -q "cannot read image" "$tmp/missing.err"
+echo "cli detect: ok"
