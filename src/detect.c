@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "internal.h"
+#include "shape.h"
 #include "svm.h"
 
 #define MAGIC "partfit-detector 1"
@@ -701,31 +702,17 @@ static void level_check_init(level_check *lc, const pf_shape *shape, double trai
     for (int a = 0; a < 3; a++)
         for (int e = 0; e < 3; e++)
             lc->frame[a][e] = sd.points[2 * e + 1][a] - sd.points[0][a];
-    /* The frame's 2-norm: the square root of F^T F's largest eigenvalue, in closed form (the
-     * trigonometric solution of a symmetric 3 x 3 matrix's characteristic cubic), with a margin
-     * for rounding, and never above the Frobenius norm (which bounds it too). */
-    double A[3][3] = {{0}}, f2 = 0;
+    /* The frame's 2-norm: the square root of F^T F's largest eigenvalue (the smallest of its
+     * negative), with a margin for rounding, and never above the Frobenius norm (which bounds
+     * it too). */
+    double neg[3][3] = {{0}}, f2 = 0;
     for (int a = 0; a < 3; a++)
         for (int b = 0; b < 3; b++)
             for (int k = 0; k < 3; k++)
-                A[a][b] += lc->frame[k][a] * lc->frame[k][b];
+                neg[a][b] -= lc->frame[k][a] * lc->frame[k][b];
     for (int a = 0; a < 3; a++)
-        f2 += A[a][a];
-    double off = A[0][1] * A[0][1] + A[0][2] * A[0][2] + A[1][2] * A[1][2], q = f2 / 3;
-    double p2 = (A[0][0] - q) * (A[0][0] - q) + (A[1][1] - q) * (A[1][1] - q) +
-                (A[2][2] - q) * (A[2][2] - q) + 2 * off;
-    double top = q;
-    if (p2 > 0) {
-        double p = sqrt(p2 / 6), B[3][3];
-        for (int a = 0; a < 3; a++)
-            for (int b = 0; b < 3; b++)
-                B[a][b] = (A[a][b] - (a == b ? q : 0)) / p;
-        double det = B[0][0] * (B[1][1] * B[2][2] - B[1][2] * B[2][1]) -
-                     B[0][1] * (B[1][0] * B[2][2] - B[1][2] * B[2][0]) +
-                     B[0][2] * (B[1][0] * B[2][1] - B[1][1] * B[2][0]);
-        double r = fmax(-1, fmin(1, det / 2));
-        top = q + 2 * p * cos(acos(r) / 3);
-    }
+        f2 -= neg[a][a];
+    double top = -pf__sym_eig_min(3, (const double(*)[3])neg);
     lc->frame_norm = fmin(sqrt(f2), sqrt(fmax(top, 0)) * (1 + 1e-9) + 1e-12 * sqrt(f2));
 }
 
@@ -737,15 +724,10 @@ static void frame_singular(const level_check *lc, const double (*map)[4], double
         for (int e = 0; e < 3; e++)
             for (int k = 0; k < 3; k++)
                 N[r][e] += map[r][k] * lc->frame[k][e];
-    double p = 0, q = 0, c = 0;
-    for (int e = 0; e < 3; e++) {
-        p += N[0][e] * N[0][e];
-        q += N[0][e] * N[1][e];
-        c += N[1][e] * N[1][e];
-    }
-    double mid = 0.5 * (p + c), half = hypot(0.5 * (p - c), q);
-    *big = sqrt(mid + half);
-    *small = mid - half > 0 ? sqrt(mid - half) : 0;
+    double fro2, prod = pf__map_area(3, (const double(*)[3])N, &fro2);
+    double sum = sqrt(fro2 + 2 * prod), diff2 = fro2 - 2 * prod;
+    *big = 0.5 * (sum + (diff2 > 0 ? sqrt(diff2) : 0));
+    *small = *big > 0 ? prod / *big : 0;
 }
 
 /* The ratio of the singular values of the map's linear part times the cube's edge frame. */
