@@ -628,7 +628,7 @@ typedef struct level_check {
     double train_size;
     int has_frame;
     double frame[3][3]; /* columns: the model's edges from the front vertex to 1, 3 and 5 */
-    double frame_norm;  /* its Frobenius norm, at least its 2-norm */
+    double frame_norm;  /* its 2-norm, rounded up */
     double min_rigidity;
     /* Edge support (cube models): the level's gradient and its mean magnitude. */
     const pf_image *gx, *gy;
@@ -811,7 +811,7 @@ static void refine_detection(const pf_image *gx, const pf_image *gy, double radi
 
 /* A search detection on a level, as an object in image pixels. */
 static void to_object(const pf_detection *det, const pf_shape *shape, double scale,
-                      double rigidity, pf_object *o)
+                      double rigid, pf_object *o)
 {
     pf_shape_desc desc;
     pf_shape_describe(shape, &desc);
@@ -822,7 +822,7 @@ static void to_object(const pf_detection *det, const pf_shape *shape, double sca
     o->confidence = det->confidence;
     o->n_points = desc.n_points;
     o->level_scale = scale;
-    o->rigidity = rigidity;
+    o->rigidity = rigid;
     /* Level pixel u maps to image pixel (u + 0.5) / scale - 0.5: an affine map too. */
     for (size_t j = 0; j < desc.n_points; j++) {
         o->observed[j] = det->candidate[j] >= 0;
