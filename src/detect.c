@@ -992,8 +992,11 @@ enum pf_status pf_detect(const pf_detector *d, const pf_image_view *view,
             st = pf_search(d->shapes[s], cand, n_cand, &sp, dets, options->max_objects, &n_det, NULL);
             pf_shape_desc sd;
             pf_shape_describe(d->shapes[s], &sd);
+            double level_best = -INFINITY; /* of the objects rigid enough to report */
             for (size_t k = 0; k < n_det && st == PF_OK; k++) {
                 double rigid = lc.has_frame ? rigidity(&lc, &dets[k].fit.affine) : NAN;
+                if (!(rigid < options->min_rigidity))
+                    level_best = fmax(level_best, dets[k].objective);
                 if (options->refine_radius > 0)
                     refine_detection(gx, gy, options->refine_radius, d->shapes[s], &dets[k]);
                 if (n_objects == cap_objects) {
@@ -1007,9 +1010,9 @@ enum pf_status pf_detect(const pf_detector *d, const pf_image_view *view,
                 }
                 to_object(&dets[k], d->shapes[s], scale, rigid, &objects[n_objects++]);
             }
-            /* The heatmap of the level that holds the best object so far. */
-            if (st == PF_OK && options->keep_heatmap && n_det > 0 && dets[0].objective > best_score) {
-                best_score = dets[0].objective;
+            /* The heatmap of the level that holds the best reportable object so far. */
+            if (st == PF_OK && options->keep_heatmap && level_best > best_score) {
+                best_score = level_best;
                 pf_image_free(res->heatmap);
                 res->heatmap = heat;
                 res->heatmap_scale = scale;

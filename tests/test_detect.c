@@ -234,6 +234,16 @@ static void test_detects_rendered_cubes(void **state)
         if (r->n_objects > 0) {
             error += corner_error(&r->objects[0], &truth.objects[0]);
             error_unrefined += corner_error(&r0->objects[0], &truth.objects[0]);
+            /* The heatmap kept is the best reported object's level's. */
+            pf_detect_options keep;
+            pf_detect_options_default(&keep);
+            keep.keep_heatmap = 1;
+            pf_detections *rk;
+            assert_int_equal(pf_detect(d, &v, &keep, &rk), PF_OK);
+            assert_int_equal(rk->n_objects, r->n_objects);
+            assert_non_null(rk->heatmap);
+            assert_true(rk->heatmap_scale == rk->objects[0].level_scale);
+            pf_detections_free(rk);
         }
         pf_detections_free(r);
         pf_detections_free(r0);
