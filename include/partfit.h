@@ -965,6 +965,13 @@ typedef struct pf_search_params {
      * answer 1 whenever accept() might: the search stays exact only then. The detector's
      * rigidity test prunes so. Default NULL. */
     int (*accept_near)(const double linear[2][3], double delta, void *user);
+    size_t deepening_passes;   /* at most this many passes of iterative deepening before the one
+                                  down to the threshold (each looks only above a floor nearer
+                                  the best possible objective; the search stops them early when
+                                  they cost nearly as much as that one); default 4. 0 goes
+                                  straight to the threshold, which pays for searches that mostly
+                                  find nothing (a detector's pyramid levels). At most 64. The
+                                  result is the same: it changes only the work */
 } pf_search_params;
 
 typedef struct pf_detection {

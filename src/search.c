@@ -68,8 +68,10 @@
 /* Seed independence, relative to the model's RMS radius. */
 #define TAU 0.2
 #define CACHE_SIZE 4096 /* power of 2 */
-/* The iterative deepening (pf_search): at most this many passes above the threshold's. */
+/* The iterative deepening (pf_search): by default at most this many passes above the
+ * threshold's, and never more than the cap. */
 #define DEEPENING_PASSES 4
+#define MAX_DEEPENING_PASSES 64
 
 typedef struct cand {
     double x, y, conf;
@@ -1401,6 +1403,7 @@ void pf_search_params_default(pf_search_params *params)
     params->accept = NULL;
     params->accept_user = NULL;
     params->accept_near = NULL;
+    params->deepening_passes = DEEPENING_PASSES;
 }
 
 double pf_search_count(size_t m, size_t n, size_t max_missing)
@@ -1435,6 +1438,7 @@ enum pf_status pf_search(const pf_shape *shape, const pf_candidate *candidates, 
         params->threshold == INFINITY || !(params->min_scale >= 0) ||
         !(params->max_scale >= params->min_scale) || isinf(params->min_scale) ||
         !(params->max_extent > 0) || params->seed_members > 4 ||
+        params->deepening_passes > MAX_DEEPENING_PASSES ||
         (params->exhaustive != 0 && params->exhaustive != 1))
         return PF_ERR_ARG;
     for (size_t i = 0; i < n; i++)
@@ -1540,7 +1544,7 @@ enum pf_status pf_search(const pf_shape *shape, const pf_candidate *candidates, 
                  * phase 1 reaches (each leads to a look at every candidate that may complete
                  * it), so both are counted first, and once the floor's count is half the
                  * threshold's or more - lower floors prune no more - the pass goes straight
-                 * to the threshold; so it does after DEEPENING_PASSES passes. The counts are
+                 * to the threshold; so it does after deepening_passes passes. The counts are
                  * of the search's own steps: the passes are the same on every machine. */
                 build_grid(&s);
                 double top = s.offset;
@@ -1548,7 +1552,7 @@ enum pf_status pf_search(const pf_shape *shape, const pf_candidate *candidates, 
                     top += s.beta * s.c[j].conf;
                 for (int pass = 0; !s.have_best; pass++) {
                     double floor_F = top - (pass + 1);
-                    bool last = pass >= DEEPENING_PASSES || !(floor_F > s.threshold);
+                    bool last = (size_t)pass >= params->deepening_passes || !(floor_F > s.threshold);
                     if (!last) {
                         double at_floor = count_prefixes(&s, &st, floor_F, INFINITY);
                         last = count_prefixes(&s, &st, s.threshold, 2 * at_floor) <= 2 * at_floor;

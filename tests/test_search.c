@@ -107,6 +107,17 @@ static void compare(size_t dim, int instances, size_t max_n, bool typed)
         assert_int_equal(pf_search(shape, c, n, &p, fast, 2, &nf, &sf), PF_OK);
         assert_int_equal(nb, nf);
         assert_true(sf.fits >= sf.assignments);
+        /* Deepening changes only the work: none, one pass or many give the same detections. */
+        pf_detection other[2];
+        size_t no;
+        p.deepening_passes = t % 3 == 0 ? 0 : t % 3 == 1 ? 1 : 64;
+        assert_int_equal(pf_search(shape, c, n, &p, other, 2, &no, NULL), PF_OK);
+        p.deepening_passes = 4; /* the default */
+        assert_int_equal(no, nf);
+        for (size_t k = 0; k < nf; k++) {
+            assert_true(other[k].objective == fast[k].objective);
+            assert_true(same_assignment(&other[k], &fast[k], 7));
+        }
         for (size_t k = 0; k < nb; k++) {
             assert_true(fabs(brute[k].objective - fast[k].objective) <=
                         1e-9 * (1 + fabs(brute[k].objective)));
@@ -626,6 +637,9 @@ static void test_bad_input(void **state)
     assert_int_equal(pf_search(shape, c, 8, &q, det, 2, &nd, NULL), PF_ERR_ARG);
     q = p;
     q.seed_members = 5;
+    assert_int_equal(pf_search(shape, c, 8, &q, det, 2, &nd, NULL), PF_ERR_ARG);
+    q = p;
+    q.deepening_passes = 65;
     assert_int_equal(pf_search(shape, c, 8, &q, det, 2, &nd, NULL), PF_ERR_ARG);
     c[3].x = NAN;
     assert_int_equal(pf_search(shape, c, 8, &p, det, 2, &nd, NULL), PF_ERR_ARG);

@@ -53,6 +53,13 @@ for limit in 3 5; do
         --exhaustive < "$tmp/small.json" | sed 's/"timing_ms".*//' > "$tmp/brute.txt"
     cmp "$tmp/fast.txt" "$tmp/brute.txt"
 done
+# Deepening changes the work, not the result.
+for model in models/cube2d.shape models/cube3d.shape; do
+    "$tool" fit --shape $model --json < "$tmp/cands.json" | sed 's/"timing_ms".*//' > "$tmp/a.txt"
+    "$tool" fit --shape $model --json --deepening 0 < "$tmp/cands.json" | sed 's/"timing_ms".*//' > "$tmp/b.txt"
+    cmp "$tmp/a.txt" "$tmp/b.txt"
+done
+if "$tool" fit --shape models/cube2d.shape --deepening 65 < "$tmp/cands.json" 2>/dev/null; then exit 1; fi
 if "$tool" fit --shape models/cube2d.shape --max-extent 0 < "$tmp/cands.json" 2>/dev/null; then exit 1; fi
 if "$tool" fit --shape models/cube2d.shape --max-scale x < "$tmp/cands.json" 2>/dev/null; then exit 1; fi
 # Human-readable output, a type column, an empty list.
