@@ -1138,8 +1138,10 @@ static void last_level(search *s, state *st, seed *sd)
         if (st->assign[j] != UNDECIDED || sd->level[j])
             continue;
         hyp *h = &H[nh++];
-        memset(h, 0, sizeof *h);
-        h->j = j;
+        h->j = j; /* only what is read: the arrays are long, and this runs per prefix */
+        h->prepared = false;
+        h->tp = NULL;
+        h->n_others = 0;
         for (size_t q = 0; q < m; q++) {
             if (st->assign[q] != UNDECIDED || q == j)
                 continue;
@@ -1235,7 +1237,7 @@ static void seed_level(search *s, state *st, seed *sd)
         return;
     }
     /* Caps of the points already dependent are fixed for this level. */
-    double fixed_cap[PF_MAX_PARTS] = {0};
+    double fixed_cap[PF_MAX_PARTS];
     size_t indep[PF_MAX_PARTS], n_indep = 0;
     for (size_t j = 0; j < m; j++) {
         if (st->assign[j] != UNDECIDED)
@@ -1252,7 +1254,7 @@ static void seed_level(search *s, state *st, seed *sd)
         if (s->used[r] || !within_extent(s, st->assign, r))
             continue;
         /* Caps of the independent points below r (members are above r: all unused here). */
-        double after[PF_MAX_PARTS] = {0};
+        double after[PF_MAX_PARTS];
         for (size_t i = 0; i < n_indep; i++)
             after[indep[i]] = cap_of(s, compat_after(s, indep[i], true, r));
         double bound = bound_of(s), tol = tol_of(bound);
