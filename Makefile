@@ -103,7 +103,7 @@ $(STATIC): $(CORE_OBJ)
 	ar rcs $@ $^
 
 $(SHARED): $(CORE_OBJ)
-	$(CC) -shared -Wl,-soname,$(SONAME) $(SANITIZE) -o $@ $^ -lm
+	$(CC) -shared -Wl,-soname,$(SONAME) $(SANITIZE) -o $@ $^ -lm -lpthread
 
 $(BUILD)/libpartfit.so: $(SHARED)
 	ln -sf libpartfit.so.$(VERSION) $(BUILD)/$(SONAME)
@@ -128,7 +128,7 @@ $(PCFILE): Makefile
 	printf '%s\n' 'prefix=$(PREFIX)' 'exec_prefix=$${prefix}' 'libdir=$${exec_prefix}/lib' \
 	  'includedir=$${prefix}/include' '' 'Name: partfit' \
 	  'Description: find objects in images by their parts (corners, shape models, exact search)' \
-	  'Version: $(VERSION)' 'Libs: -L$${libdir} -lpartfit' 'Libs.private: -lm' \
+	  'Version: $(VERSION)' 'Libs: -L$${libdir} -lpartfit' 'Libs.private: -lm -lpthread' \
 	  'Cflags: -I$${includedir}' > $@
 
 # ---- tests --------------------------------------------------------------------------------

@@ -1101,6 +1101,10 @@ typedef struct pf_detect_options {
                                    their edges meet at (pf_candidates_refine) within this
                                    radius, level pixels, and its map refitted; default 3; 0
                                    leaves them at the heatmap's peaks */
+    size_t threads;             /* pyramid levels are processed on up to this many threads, the
+                                   caller's among them (1 to 64; default 1); the results are
+                                   the same. Where threads cannot be made (WebAssembly without
+                                   them) the levels run one after another */
 } pf_detect_options;
 
 PF_API void pf_detect_options_default(pf_detect_options *options);

@@ -11,7 +11,16 @@
 #include "shape.h"
 #include "svm.h"
 
+/* Levels run on threads where the C library has them; WebAssembly built without threads runs
+ * them one after another. */
+#if defined(__STDC_NO_THREADS__) || (defined(__EMSCRIPTEN__) && !defined(__EMSCRIPTEN_PTHREADS__))
+#define PF_NO_THREADS 1
+#else
+#include <threads.h>
+#endif
+
 #define MAGIC "partfit-detector 1"
+#define MAX_THREADS 64
 #define MAX_UPSCALE 4.0
 /* What a level accepts, in training sizes, and the least edge ratio of a cube (see plausible). */
 #define MIN_LEVEL_SIZE 0.55
@@ -495,6 +504,7 @@ void pf_detect_options_default(pf_detect_options *o)
     o->search_rigidity = 0.7;
     o->min_edge_support = 0.6;
     o->refine_radius = 3;
+    o->threads = 1;
 }
 
 void pf_detections_free(pf_detections *r)
@@ -518,7 +528,8 @@ static enum pf_status check_options(const pf_detect_options *o)
         o->step == 0 || o->step > 8 || !(o->min_rigidity >= 0 && o->min_rigidity <= 1) ||
         !(o->search_rigidity >= 0 && o->search_rigidity <= 1) ||
         !(o->min_edge_support >= 0 && o->min_edge_support <= 1) ||
-        !(o->refine_radius == 0 || (o->refine_radius >= 1 && o->refine_radius <= 64)))
+        !(o->refine_radius == 0 || (o->refine_radius >= 1 && o->refine_radius <= 64)) ||
+        o->threads == 0 || o->threads > MAX_THREADS)
         return PF_ERR_ARG;
     return PF_OK;
 }
@@ -837,6 +848,205 @@ static void to_object(const pf_detection *det, const pf_shape *shape, double sca
     }
 }
 
+/* One pyramid level's work, done by whichever thread takes it: inputs, then what it found. */
+typedef struct level_job {
+    const pf_detector *d;
+    const pf_detect_options *options;
+    const pf_image *gray;
+    double threshold;
+    size_t w, h;        /* the level's size, and */
+    double scale;       /* its exact ratio to the image */
+    enum pf_status st;
+    int done;           /* the level was processed (its heatmap computed) */
+    pf_image *heat;
+    pf_candidate *cand; /* in image pixels */
+    size_t n_cand;
+    pf_object *objects;
+    size_t n_objects;
+    double best;        /* the best reportable object's score, -INFINITY none */
+    pf_detect_timing timing;
+} level_job;
+
+static void run_level(level_job *job)
+{
+    const pf_detector *d = job->d;
+    const pf_detect_options *options = job->options;
+    const pf_image *gray = job->gray;
+    const double scale = job->scale;
+    /* The max_candidates strongest may seed an object, extra_candidates more may complete one
+     * (the search's cost grows with about the fourth power of the first and linearly with the
+     * second). */
+    const size_t n_level = options->max_candidates + options->extra_candidates;
+    job->best = -INFINITY;
+    pf_image *level = NULL, *gx = NULL, *gy = NULL;
+    pf_detection *dets = malloc(options->max_objects * sizeof *dets);
+    job->cand = malloc(n_level * sizeof *job->cand);
+    enum pf_status st = dets && job->cand ? PF_OK : PF_ERR_NOMEM;
+    if (st == PF_OK && (job->w != gray->width || job->h != gray->height))
+        st = pf_image_resize(gray, job->w, job->h, &level);
+    const pf_image *img = level ? level : gray;
+    if (st == PF_OK) {
+        pf_heatmap_params hp;
+        pf_heatmap_params_default(&hp);
+        hp.exact = options->exact;
+        hp.step = options->step;
+        if (options->cascade && d->prefilter) {
+            hp.prefilter = d->prefilter;
+            hp.prefilter_threshold = d->prefilter_threshold;
+        }
+        pf_heatmap_stats hs;
+        st = pf_heatmap(d->bank, d->corner_svm, img, &hp, &job->heat, &hs);
+        job->timing.features_ms += hs.features_ms;
+        job->timing.svm_ms += hs.svm_ms + hs.prefilter_ms;
+        job->done = 1;
+    }
+    /* The level's gradient, for the edge support of what the search proposes and to refine
+     * what it finds. */
+    double grad_mean = 0;
+    if (st == PF_OK && (options->min_edge_support > 0 || options->refine_radius > 0)) {
+        st = pf_gradient(img, &gx, &gy);
+        if (st == PF_OK)
+            grad_mean = mean_magnitude(gx, gy);
+    }
+    pf_image_free(level);
+    double t1 = pf__now_ms();
+    size_t n_cand = 0;
+    if (st == PF_OK) {
+        pf_candidate_params cp;
+        pf_candidate_params_default(&cp);
+        cp.threshold = options->candidate_threshold;
+        cp.max_candidates = n_level;
+        cp.min_distance = options->min_distance / (double)options->step;
+        cp.scale = (double)options->step;
+        /* Pixels near the edge see a patch largely outside the image: their margins are
+         * extrapolation (on synthetic and real images alike the heatmap's strongest false
+         * peaks lie within a pixel or two of the frame), and a corner right on the edge is
+         * rare (cut cubes lose it). */
+        cp.border = (BORDER + options->step - 1) / options->step;
+        st = pf_heatmap_candidates(job->heat, &cp, job->cand, n_level, &n_cand);
+    }
+    double t2 = pf__now_ms();
+    job->timing.candidates_ms += t2 - t1;
+    size_t cap_objects = 0;
+    for (size_t s = 0; s < d->n_shapes && st == PF_OK; s++) {
+        pf_search_params sp;
+        pf_search_params_default(&sp);
+        sp.max_missing = options->max_missing;
+        sp.confidence_weight = options->confidence_weight;
+        sp.threshold = job->threshold;
+        /* The level looks for objects of about the training size: the map's scale times the
+         * model's extent (about 1.1-1.25 times the image size of a cube, whose longest
+         * visible diagonal is shorter than its space diagonal) within a margin of what
+         * plausible() accepts. The search prunes by it. */
+        double extent = model_extent(d->shapes[s]);
+        sp.min_scale = SEARCH_SIZE_MIN * d->train_size / extent;
+        sp.max_scale = SEARCH_SIZE_MAX * d->train_size / extent;
+        /* plausible() refuses anything larger, observed corners included. */
+        sp.max_extent = MAX_LEVEL_SIZE * d->train_size * (1 + 1e-9);
+        sp.seed_candidates = options->max_candidates;
+        /* A level mostly holds no object, and then deepening passes only add work: straight
+         * to the threshold (make eval: a quarter less time an image, the same detections). */
+        sp.deepening_passes = 0;
+        sp.seed_members = options->seed_members;
+        /* The search's rigidity bar is lower than the reported objects': the best fit to a
+         * level's corners claims them, and when it is not rigid enough to report, those
+         * corners are not a cube; a bar as high inside the search would look further, among
+         * less likely fits of the same corners, and find mostly chance ones. */
+        level_check lc;
+        level_check_init(&lc, d->shapes[s], d->train_size,
+                         fmin(options->search_rigidity, options->min_rigidity), gx, gy,
+                         grad_mean, options->min_edge_support);
+        sp.accept = level_accepts;
+        sp.accept_near = level_accepts_near;
+        sp.accept_user = &lc;
+        size_t n_det = 0;
+        st = pf_search(d->shapes[s], job->cand, n_cand, &sp, dets, options->max_objects, &n_det, NULL);
+        if (st == PF_OK && n_det > 0) {
+            pf_object *grown = realloc(job->objects, (cap_objects + n_det) * sizeof *grown);
+            if (!grown) {
+                st = PF_ERR_NOMEM;
+                break;
+            }
+            job->objects = grown;
+            cap_objects += n_det;
+        }
+        for (size_t k = 0; k < n_det && st == PF_OK; k++) {
+            double rigid = lc.has_frame ? rigidity(&lc, &dets[k].fit.affine) : NAN;
+            if (!(rigid < options->min_rigidity))
+                job->best = fmax(job->best, dets[k].objective);
+            if (options->refine_radius > 0)
+                refine_detection(gx, gy, options->refine_radius, d->shapes[s], &dets[k]);
+            to_object(&dets[k], d->shapes[s], scale, rigid, &job->objects[job->n_objects++]);
+        }
+    }
+    /* The caller gets every level's candidates, in image pixels. */
+    for (size_t i = 0; i < n_cand; i++) {
+        job->cand[i].x = (job->cand[i].x + 0.5) / scale - 0.5;
+        job->cand[i].y = (job->cand[i].y + 0.5) / scale - 0.5;
+    }
+    job->n_cand = st == PF_OK ? n_cand : 0;
+    pf_image_free(gx);
+    pf_image_free(gy);
+    free(dets);
+    job->timing.search_ms += pf__now_ms() - t2;
+    job->st = st;
+}
+
+/* Threads take levels in order, coarsest first (their searches cost the most). */
+typedef struct level_queue {
+    level_job *jobs;
+    size_t n;
+    size_t next;
+#ifndef PF_NO_THREADS
+    mtx_t lock;
+#endif
+} level_queue;
+
+static int level_worker(void *arg)
+{
+    level_queue *q = arg;
+    for (;;) {
+        size_t i;
+#ifndef PF_NO_THREADS
+        mtx_lock(&q->lock);
+#endif
+        i = q->next < q->n ? q->next++ : q->n;
+#ifndef PF_NO_THREADS
+        mtx_unlock(&q->lock);
+#endif
+        if (i == q->n)
+            return 0;
+        run_level(&q->jobs[i]);
+    }
+}
+
+/* Runs every job, on up to n_threads threads (the caller's among them); with fewer when the
+ * system gives no more, or none where there are no threads (WebAssembly without them). */
+static void run_levels(level_job *jobs, size_t n, size_t n_threads)
+{
+    level_queue q;
+    memset(&q, 0, sizeof q);
+    q.jobs = jobs;
+    q.n = n;
+#ifndef PF_NO_THREADS
+    thrd_t extra[MAX_THREADS];
+    size_t started = 0;
+    if (n_threads > 1 && n > 1 && mtx_init(&q.lock, mtx_plain) == thrd_success) {
+        size_t want = (n_threads < n ? n_threads : n) - 1;
+        while (started < want && thrd_create(&extra[started], level_worker, &q) == thrd_success)
+            started++;
+        level_worker(&q);
+        for (size_t t = 0; t < started; t++)
+            thrd_join(extra[t], NULL);
+        mtx_destroy(&q.lock);
+        return;
+    }
+#else
+    (void)n_threads;
+#endif
+    level_worker(&q);
+}
+
 enum pf_status pf_detect(const pf_detector *d, const pf_image_view *view,
                          const pf_detect_options *options, pf_detections **out)
 {
@@ -869,19 +1079,9 @@ enum pf_status pf_detect(const pf_detector *d, const pf_image_view *view,
     const size_t patch = (size_t)d->feature_params.patch_size;
     const double shorter = (double)(gray->width < gray->height ? gray->width : gray->height);
 
-    /* Levels from the largest objects (smallest scale) to the smallest. */
-    size_t cap_objects = options->max_objects * 4 + 8, cap_cand = 0;
-    pf_object *objects = malloc(cap_objects * sizeof *objects);
-    /* A level's candidates: the max_candidates strongest may seed an object, extra_candidates
-     * more may complete one (the search's cost grows with about the fourth power of the first
-     * and linearly with the second). */
-    size_t n_level = options->max_candidates + options->extra_candidates;
-    pf_candidate *cand = malloc(n_level * sizeof *cand);
-    pf_detection *dets = malloc(options->max_objects * sizeof *dets);
-    size_t n_objects = 0;
-    if (!objects || !cand || !dets)
-        st = PF_ERR_NOMEM;
-    double best_score = -INFINITY;
+    /* The levels, from the largest objects (smallest scale) to the smallest. */
+    level_job *jobs = NULL;
+    size_t n_jobs = 0, cap_jobs = 0;
     for (double size = options->max_size * shorter; st == PF_OK && size >= options->min_size * shorter * 0.999;
          size /= options->level_ratio) {
         double scale = d->train_size / size;
@@ -891,154 +1091,76 @@ enum pf_status pf_detect(const pf_detector *d, const pf_image_view *view,
         if (w < patch || h < patch)
             continue;
         if (w > PF_IMAGE_MAX_SIDE || h > PF_IMAGE_MAX_SIDE)
-            break;
-        scale = (double)w / (double)gray->width; /* the exact ratio, x and y alike to rounding */
-        pf_image *level = NULL, *heat = NULL;
-        double t0 = pf__now_ms();
-        st = w == gray->width && h == gray->height ? PF_OK : pf_image_resize(gray, w, h, &level);
-        if (st != PF_OK)
-            break;
-        pf_heatmap_params hp;
-        pf_heatmap_params_default(&hp);
-        hp.exact = options->exact;
-        hp.step = options->step;
-        if (options->cascade && d->prefilter) {
-            hp.prefilter = d->prefilter;
-            hp.prefilter_threshold = d->prefilter_threshold;
-        }
-        pf_heatmap_stats hs;
-        st = pf_heatmap(d->bank, d->corner_svm, level ? level : gray, &hp, &heat, &hs);
-        res->timing.features_ms += hs.features_ms;
-        res->timing.svm_ms += hs.svm_ms + hs.prefilter_ms;
-        res->n_levels++;
-        /* The level's gradient, for the edge support of what the search proposes and to refine
-         * what it finds. */
-        pf_image *gx = NULL, *gy = NULL;
-        double grad_mean = 0;
-        if (st == PF_OK && (options->min_edge_support > 0 || options->refine_radius > 0)) {
-            st = pf_gradient(level ? level : gray, &gx, &gy);
-            if (st == PF_OK)
-                grad_mean = mean_magnitude(gx, gy);
-        }
-        pf_image_free(level);
-        if (st != PF_OK) {
-            pf_image_free(gx);
-            pf_image_free(gy);
-            pf_image_free(heat);
-            break;
-        }
-        (void)t0;
-        double t1 = pf__now_ms();
-        pf_candidate_params cp;
-        pf_candidate_params_default(&cp);
-        cp.threshold = options->candidate_threshold;
-        cp.max_candidates = n_level;
-        cp.min_distance = options->min_distance / (double)options->step;
-        cp.scale = (double)options->step;
-        /* Pixels near the edge see a patch largely outside the image: their margins are
-         * extrapolation (on synthetic and real images alike the heatmap's strongest false
-         * peaks lie within a pixel or two of the frame), and a corner right on the edge is
-         * rare (cut cubes lose it). */
-        cp.border = (BORDER + options->step - 1) / options->step;
-        size_t n_cand = 0;
-        st = pf_heatmap_candidates(heat, &cp, cand, n_level, &n_cand);
-        double t2 = pf__now_ms();
-        res->timing.candidates_ms += t2 - t1;
-        /* Keep every level's candidates, in image pixels, for the caller. */
-        if (st == PF_OK && n_cand > 0) {
-            pf_candidate *grown = realloc(res->candidates, (res->n_candidates + n_cand) * sizeof *grown);
-            if (!grown)
+            break; /* and every finer level too */
+        if (n_jobs == cap_jobs) {
+            size_t cap = cap_jobs ? 2 * cap_jobs : 8;
+            level_job *grown = realloc(jobs, cap * sizeof *grown);
+            if (!grown) {
                 st = PF_ERR_NOMEM;
-            else {
-                res->candidates = grown;
-                for (size_t i = 0; i < n_cand; i++) {
-                    pf_candidate c = cand[i];
-                    c.x = (c.x + 0.5) / scale - 0.5;
-                    c.y = (c.y + 0.5) / scale - 0.5;
-                    res->candidates[res->n_candidates++] = c;
-                }
-                cap_cand = res->n_candidates;
+                break;
             }
+            jobs = grown;
+            cap_jobs = cap;
         }
-        for (size_t s = 0; s < d->n_shapes && st == PF_OK; s++) {
-            pf_search_params sp;
-            pf_search_params_default(&sp);
-            sp.max_missing = options->max_missing;
-            sp.confidence_weight = options->confidence_weight;
-            sp.threshold = threshold;
-            /* The level looks for objects of about the training size: the map's scale times
-             * the model's extent (about 1.1-1.25 times the image size of a cube, whose
-             * longest visible diagonal is shorter than its space diagonal) within a margin
-             * of what plausible() accepts. The search prunes by it. */
-            double extent = model_extent(d->shapes[s]);
-            sp.min_scale = SEARCH_SIZE_MIN * d->train_size / extent;
-            sp.max_scale = SEARCH_SIZE_MAX * d->train_size / extent;
-            /* plausible() refuses anything larger, observed corners included. */
-            sp.max_extent = MAX_LEVEL_SIZE * d->train_size * (1 + 1e-9);
-            sp.seed_candidates = options->max_candidates;
-            /* A level mostly holds no object, and then deepening passes only add work: straight
-             * to the threshold (make eval: 15% less time an image, the same detections). */
-            sp.deepening_passes = 0;
-            sp.seed_members = options->seed_members;
-            /* The search's rigidity bar is lower than the reported objects': the best fit to a
-             * level's corners claims them, and when it is not rigid enough to report, those
-             * corners are not a cube; a bar as high inside the search would look further,
-             * among less likely fits of the same corners, and find mostly chance ones. */
-            level_check lc;
-            level_check_init(&lc, d->shapes[s], d->train_size,
-                             fmin(options->search_rigidity, options->min_rigidity), gx, gy,
-                             grad_mean, options->min_edge_support);
-            sp.accept = level_accepts;
-            sp.accept_near = level_accepts_near;
-            sp.accept_user = &lc;
-            size_t n_det = 0;
-            st = pf_search(d->shapes[s], cand, n_cand, &sp, dets, options->max_objects, &n_det, NULL);
-            pf_shape_desc sd;
-            pf_shape_describe(d->shapes[s], &sd);
-            double level_best = -INFINITY; /* of the objects rigid enough to report */
-            for (size_t k = 0; k < n_det && st == PF_OK; k++) {
-                double rigid = lc.has_frame ? rigidity(&lc, &dets[k].fit.affine) : NAN;
-                if (!(rigid < options->min_rigidity))
-                    level_best = fmax(level_best, dets[k].objective);
-                if (options->refine_radius > 0)
-                    refine_detection(gx, gy, options->refine_radius, d->shapes[s], &dets[k]);
-                if (n_objects == cap_objects) {
-                    pf_object *grown = realloc(objects, 2 * cap_objects * sizeof *grown);
-                    if (!grown) {
-                        st = PF_ERR_NOMEM;
-                        break;
-                    }
-                    objects = grown;
-                    cap_objects *= 2;
-                }
-                to_object(&dets[k], d->shapes[s], scale, rigid, &objects[n_objects++]);
-            }
-            /* The heatmap of the level that holds the best reportable object so far. */
-            if (st == PF_OK && options->keep_heatmap && level_best > best_score) {
-                best_score = level_best;
-                pf_image_free(res->heatmap);
-                res->heatmap = heat;
-                res->heatmap_scale = scale;
-                res->heatmap_step = options->step;
-                heat = NULL;
-            }
-        }
-        if (options->keep_heatmap && best_score == -INFINITY && heat) { /* no object yet: the finest */
-            pf_image_free(res->heatmap);
-            res->heatmap = heat;
-            res->heatmap_scale = scale;
-            res->heatmap_step = options->step;
-            heat = NULL;
-        }
-        pf_image_free(heat);
-        pf_image_free(gx);
-        pf_image_free(gy);
-        res->timing.search_ms += pf__now_ms() - t2;
+        level_job *job = &jobs[n_jobs++];
+        memset(job, 0, sizeof *job);
+        job->d = d;
+        job->options = options;
+        job->gray = gray;
+        job->threshold = threshold;
+        job->w = w;
+        job->h = h;
+        job->scale = (double)w / (double)gray->width; /* the exact ratio, x and y alike to rounding */
     }
-    (void)cap_cand;
+    if (st == PF_OK)
+        run_levels(jobs, n_jobs, options->threads);
     pf_image_free(gray);
-    free(cand);
-    free(dets);
+
+    /* Gathered in level order, as one thread would have: the first error, every candidate,
+     * the objects, and the heatmap of the level with the best reportable object (else the
+     * finest). */
+    size_t n_objects = 0, n_cand = 0;
+    for (size_t i = 0; i < n_jobs && st == PF_OK; i++) {
+        st = jobs[i].st;
+        n_objects += jobs[i].n_objects;
+        n_cand += jobs[i].n_cand;
+    }
+    pf_object *objects = NULL;
+    if (st == PF_OK) {
+        objects = malloc((n_objects > 0 ? n_objects : 1) * sizeof *objects);
+        res->candidates = n_cand > 0 ? malloc(n_cand * sizeof *res->candidates) : NULL;
+        if (!objects || (n_cand > 0 && !res->candidates))
+            st = PF_ERR_NOMEM;
+    }
+    double best_score = -INFINITY;
+    n_objects = 0;
+    for (size_t i = 0; i < n_jobs; i++) {
+        level_job *job = &jobs[i];
+        res->n_levels += (size_t)job->done;
+        res->timing.features_ms += job->timing.features_ms;
+        res->timing.svm_ms += job->timing.svm_ms;
+        res->timing.candidates_ms += job->timing.candidates_ms;
+        res->timing.search_ms += job->timing.search_ms;
+        if (st == PF_OK) {
+            memcpy(res->candidates + res->n_candidates, job->cand, job->n_cand * sizeof *job->cand);
+            res->n_candidates += job->n_cand;
+            memcpy(objects + n_objects, job->objects, job->n_objects * sizeof *job->objects);
+            n_objects += job->n_objects;
+            if (options->keep_heatmap && job->heat && (job->best > best_score || best_score == -INFINITY)) {
+                if (job->best > best_score)
+                    best_score = job->best;
+                pf_image_free(res->heatmap);
+                res->heatmap = job->heat;
+                res->heatmap_scale = job->scale;
+                res->heatmap_step = options->step;
+                job->heat = NULL;
+            }
+        }
+        pf_image_free(job->heat);
+        free(job->cand);
+        free(job->objects);
+    }
+    free(jobs);
     if (st != PF_OK) {
         free(objects);
         pf_detections_free(res);

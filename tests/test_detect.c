@@ -343,6 +343,11 @@ static void test_level_test_options(void **state)
     pf_detect_options_default(&o);
     o.seed_members = 5;
     assert_int_equal(pf_detect(d, &v, &o, &r), PF_ERR_ARG);
+    pf_detect_options_default(&o);
+    o.threads = 0;
+    assert_int_equal(pf_detect(d, &v, &o, &r), PF_ERR_ARG);
+    o.threads = 65;
+    assert_int_equal(pf_detect(d, &v, &o, &r), PF_ERR_ARG);
     free(px);
     pf_detector_free(d);
 }
@@ -396,6 +401,56 @@ static void test_threads_share_a_detector(void **state)
         pf_detections_free(jobs[t].result);
     }
     pf_detections_free(alone);
+    free(px);
+    pf_detector_free(d);
+}
+
+/* Levels on several threads: the same result as on one, field for field, heatmap included. */
+static void test_levels_on_threads(void **state)
+{
+    (void)state;
+    pf_detector *d = load_default();
+    pf_synth_params sp;
+    pf_synth_params_default(&sp);
+    uint8_t *px = malloc(sp.width * sp.height * 3);
+    size_t found = 0;
+    for (int scene = 0; scene < 2; scene++) {
+        pf_synth_truth truth;
+        assert_int_equal(pf_synth_render(&sp, scene == 0 ? 23 : 4242, PF_RGB8, px, sp.width * 3, &truth),
+                         PF_OK);
+        pf_image_view v = {px, sp.width, sp.height, sp.width * 3, PF_RGB8};
+        pf_detect_options o;
+        pf_detect_options_default(&o);
+        o.keep_heatmap = 1;
+        pf_detections *one;
+        assert_int_equal(pf_detect(d, &v, &o, &one), PF_OK);
+        found += one->n_objects;
+        for (size_t t = 2; t <= 5; t += 3) {
+            o.threads = t;
+            pf_detections *many;
+            assert_int_equal(pf_detect(d, &v, &o, &many), PF_OK);
+            assert_int_equal(many->n_levels, one->n_levels);
+            assert_int_equal(many->n_objects, one->n_objects);
+            assert_int_equal(many->n_candidates, one->n_candidates);
+            if (one->n_objects > 0)
+                assert_memory_equal(many->objects, one->objects, one->n_objects * sizeof *one->objects);
+            for (size_t k = 0; k < one->n_candidates; k++) { /* by field: structs have padding */
+                const pf_candidate *a = &many->candidates[k], *b = &one->candidates[k];
+                assert_true(a->x == b->x && a->y == b->y && a->confidence == b->confidence &&
+                            a->type == b->type);
+            }
+            assert_non_null(many->heatmap);
+            assert_true(many->heatmap_scale == one->heatmap_scale);
+            assert_int_equal(many->heatmap->width, one->heatmap->width);
+            for (size_t y = 0; y < one->heatmap->height; y++)
+                assert_memory_equal(many->heatmap->data + y * many->heatmap->stride,
+                                    one->heatmap->data + y * one->heatmap->stride,
+                                    one->heatmap->width * sizeof(float));
+            pf_detections_free(many);
+        }
+        pf_detections_free(one);
+    }
+    assert_true(found >= 1); /* the demo scene's cube: the comparison covers objects */
     free(px);
     pf_detector_free(d);
 }
@@ -459,6 +514,7 @@ int main(void)
         cmocka_unit_test(test_detects_rendered_cubes),
         cmocka_unit_test(test_level_test_options),
         cmocka_unit_test(test_threads_share_a_detector),
+        cmocka_unit_test(test_levels_on_threads),
         cmocka_unit_test(test_detect_bad_input),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

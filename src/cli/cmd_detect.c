@@ -38,6 +38,7 @@ static const char detect_usage[] =
     "                       within R level pixels (default 3; 0 keeps the heatmap's peaks)\n"
     "  --min-size F --max-size F   cube sizes searched, over the image's shorter side\n"
     "                       (default 0.2 and 0.9)\n"
+    "  --threads N          pyramid levels on up to N threads (default 1; the same result)\n"
     "  --full               the full heatmap instead of the cascade\n"
     "  --exact              exact-mode SVM (libsvm's values; slow)\n"
     "  --quiet              no progress bar\n";
@@ -211,6 +212,8 @@ int cmd_detect(int argc, char **argv)
             opt.step = strtoul(argv[++i], NULL, 10);
         } else if (v && !strcmp(a, "-K")) {
             opt.max_candidates = strtoul(argv[++i], NULL, 10);
+        } else if (v && !strcmp(a, "--threads")) {
+            opt.threads = strtoul(argv[++i], NULL, 10);
         } else if (v && !strcmp(a, "--seed-members")) {
             opt.seed_members = strtoul(argv[++i], NULL, 10);
         } else if (v && !strcmp(a, "--extra-candidates")) {

@@ -97,15 +97,24 @@ int main(void)
     bench_print("heatmap.shortcut_recall", recall / n_heat);
     bench_print("heatmap.shortcut_pixels_scored", passed / n_heat);
 
-    /* The detector end to end on 640x480 scenes: median and worst over several. */
+    /* The detector end to end on 640x480 scenes: median and worst over several, one thread;
+     * then the same scenes with the levels on two threads (wall time, side by side). */
     enum { N_DET = 9 };
-    double times[N_DET], stage[5] = {0};
+    double times[N_DET], times2[N_DET], stage[5] = {0};
+    pf_detect_options two;
+    pf_detect_options_default(&two);
+    two.threads = 2;
     for (int s = 0; s < N_DET; s++) {
         pf_synth_truth truth;
         uint8_t *px = scene(600 + (uint64_t)s, &truth);
         pf_image_view v = {px, 640, 480, 640 * 3, PF_RGB8};
         pf_detections *r;
         double t0 = bench_now_ms();
+        if (pf_detect(det, &v, &two, &r) != PF_OK)
+            return 1;
+        times2[s] = bench_now_ms() - t0;
+        pf_detections_free(r);
+        t0 = bench_now_ms();
         if (pf_detect(det, &v, NULL, &r) != PF_OK)
             return 1;
         times[s] = bench_now_ms() - t0;
@@ -125,6 +134,9 @@ int main(void)
     bench_print("detect.vga_candidates_ms", stage[2] / N_DET);
     bench_print("detect.vga_search_ms", stage[3] / N_DET);
     bench_print("detect.vga_levels", stage[4] / N_DET);
+    qsort(times2, N_DET, sizeof times2[0], compare_double);
+    bench_print("detect.vga_2threads_ms", times2[N_DET / 2]);
+    bench_print("detect.threads_speedup", times[N_DET / 2] / times2[N_DET / 2]);
     pf_features_free(bank);
     pf_detector_free(det);
     return 0;

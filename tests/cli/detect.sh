@@ -34,13 +34,17 @@ test "$(pts "$tmp/out.json")" != "$(pts "$tmp/raw.json")"
 # Three seed members: the same cube found (a wider search can only score it as well or better).
 "$tool" detect --json --seed-members 3 "$scene" | grep -q '"observed": \[true, true, true, true, true, true, false\]'
 
+# Levels on threads: the same JSON, timing aside.
+"$tool" detect --json --threads 3 "$scene" | sed 's/"timing_ms".*//' > "$tmp/threads.txt"
+sed 's/"timing_ms".*//' "$tmp/out.json" | cmp - "$tmp/threads.txt"
+
 # Two images: one JSON object a line.
 "$tool" detect --json --quiet "$scene" "$scene" > "$tmp/two.json"
 test "$(wc -l < "$tmp/two.json")" -eq 2
 
 # Errors: a clear message and a non-zero exit, nothing on stdout.
 for bad in "--refine-radius 0.5" "--refine-radius 100" "--seed-members 5" "--search-rigidity 2" \
-           "--min-rigidity -1"; do
+           "--min-rigidity -1" "--threads 0" "--threads 65"; do
     # shellcheck disable=SC2086
     if "$tool" detect --json $bad "$scene" > "$tmp/bad.out" 2> "$tmp/bad.err"; then
         echo "detect accepted $bad"; exit 1

@@ -150,6 +150,7 @@ int main(int argc, char **argv)
         else if (a == "--max-missing") opt.max_missing = strtoul(argv[i + 1], NULL, 10);
         else if (a == "--min-edge-support") opt.min_edge_support = atof(argv[i + 1]);
         else if (a == "--refine-radius") opt.refine_radius = atof(argv[i + 1]);
+        else if (a == "--threads") opt.threads = strtoul(argv[i + 1], NULL, 10);
         else { fprintf(stderr, "eval_detect: unknown option %s\n", argv[i]); return 2; }
     }
     pf_detector *det;
