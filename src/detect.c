@@ -16,6 +16,7 @@
 #if defined(__STDC_NO_THREADS__) || (defined(__EMSCRIPTEN__) && !defined(__EMSCRIPTEN_PTHREADS__))
 #define PF_NO_THREADS 1
 #else
+#include <stdatomic.h>
 #include <threads.h>
 #endif
 
@@ -996,9 +997,10 @@ static void run_level(level_job *job)
 typedef struct level_queue {
     level_job *jobs;
     size_t n;
-    size_t next;
 #ifndef PF_NO_THREADS
-    mtx_t lock;
+    atomic_size_t next;
+#else
+    size_t next;
 #endif
 } level_queue;
 
@@ -1006,15 +1008,12 @@ static int level_worker(void *arg)
 {
     level_queue *q = arg;
     for (;;) {
-        size_t i;
 #ifndef PF_NO_THREADS
-        mtx_lock(&q->lock);
+        size_t i = atomic_fetch_add(&q->next, 1);
+#else
+        size_t i = q->next++;
 #endif
-        i = q->next < q->n ? q->next++ : q->n;
-#ifndef PF_NO_THREADS
-        mtx_unlock(&q->lock);
-#endif
-        if (i == q->n)
+        if (i >= q->n)
             return 0;
         run_level(&q->jobs[i]);
     }
@@ -1025,26 +1024,22 @@ static int level_worker(void *arg)
 static void run_levels(level_job *jobs, size_t n, size_t n_threads)
 {
     level_queue q;
-    memset(&q, 0, sizeof q);
     q.jobs = jobs;
     q.n = n;
 #ifndef PF_NO_THREADS
+    atomic_init(&q.next, 0);
     thrd_t extra[MAX_THREADS];
-    size_t started = 0;
-    if (n_threads > 1 && n > 1 && mtx_init(&q.lock, mtx_plain) == thrd_success) {
-        size_t want = (n_threads < n ? n_threads : n) - 1;
-        while (started < want && thrd_create(&extra[started], level_worker, &q) == thrd_success)
-            started++;
-        level_worker(&q);
-        for (size_t t = 0; t < started; t++)
-            thrd_join(extra[t], NULL);
-        mtx_destroy(&q.lock);
-        return;
-    }
-#else
-    (void)n_threads;
-#endif
+    size_t started = 0, want = n_threads > 1 && n > 1 ? (n_threads < n ? n_threads : n) - 1 : 0;
+    while (started < want && thrd_create(&extra[started], level_worker, &q) == thrd_success)
+        started++;
     level_worker(&q);
+    for (size_t t = 0; t < started; t++)
+        thrd_join(extra[t], NULL);
+#else
+    q.next = 0;
+    (void)n_threads;
+    level_worker(&q);
+#endif
 }
 
 enum pf_status pf_detect(const pf_detector *d, const pf_image_view *view,
@@ -1142,9 +1137,11 @@ enum pf_status pf_detect(const pf_detector *d, const pf_image_view *view,
         res->timing.candidates_ms += job->timing.candidates_ms;
         res->timing.search_ms += job->timing.search_ms;
         if (st == PF_OK) {
-            memcpy(res->candidates + res->n_candidates, job->cand, job->n_cand * sizeof *job->cand);
+            if (job->n_cand > 0)
+                memcpy(res->candidates + res->n_candidates, job->cand, job->n_cand * sizeof *job->cand);
             res->n_candidates += job->n_cand;
-            memcpy(objects + n_objects, job->objects, job->n_objects * sizeof *job->objects);
+            if (job->n_objects > 0)
+                memcpy(objects + n_objects, job->objects, job->n_objects * sizeof *job->objects);
             n_objects += job->n_objects;
             if (options->keep_heatmap && job->heat && (job->best > best_score || best_score == -INFINITY)) {
                 if (job->best > best_score)
