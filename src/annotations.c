@@ -753,6 +753,7 @@ static enum pf_status json_cube(pf_annotations *a, const pf__json *cube)
         const char *s = pf__json_string(label, &len);
         if (!s)
             return PF_ERR_PARSE;
+        trim(&s, &len); /* as the imglab reader does: the same label either way */
         if (!set_field(o.label, s, len))
             return PF_ERR_UNSUPPORTED;
     } else {

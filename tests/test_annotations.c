@@ -312,7 +312,7 @@ static void test_json_variants(void **state)
         " {\"file\": \"e\\u0301\\ud83d\\ude00.png\", \"kind\": \"empty\", \"cubes\": []},\n"
         " {\"file\": \"b.png\", \"extra\": {\"x\": [1, 2, {\"y\": null}]},\n"
         "  \"cubes\": [{\"corners\": [[1.5, -2e1], null, [3, 4]], \"visible\": [true, true, false]},\n"
-        "             {\"corners\": [[0, 0]], \"label\": \"box\"}]},\n"
+        "             {\"corners\": [[0, 0]], \"label\": \" box\\t\"}]},\n"
         " {\"file\": \"\"}]}";
     assert_int_equal(load_text(text, &a), PF_OK);
     assert_int_equal(a->n_images, 3);
@@ -327,7 +327,7 @@ static void test_json_variants(void **state)
     assert_int_equal(o->visible[1], 0); /* null: missing */
     assert_int_equal(o->visible[2], 0); /* given but not visible: its position kept */
     assert_true(o->parts[2][0] == 3 && o->parts[2][1] == 4);
-    assert_string_equal(a->images[1].objects[1].label, "box");
+    assert_string_equal(a->images[1].objects[1].label, "box"); /* trimmed, as imglab's are */
     assert_int_equal(a->images[1].objects[1].visible[0], 1);
     assert_string_equal(a->images[2].file, "");
     pf_annotations_free(a);
