@@ -986,6 +986,10 @@ static void run_level(level_job *job)
         job->cand[i].y = (job->cand[i].y + 0.5) / scale - 0.5;
     }
     job->n_cand = st == PF_OK ? n_cand : 0;
+    if (!options->keep_heatmap) { /* not kept to the merge: the levels' memory stays one's */
+        pf_image_free(job->heat);
+        job->heat = NULL;
+    }
     pf_image_free(gx);
     pf_image_free(gy);
     free(dets);
