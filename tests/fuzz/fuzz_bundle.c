@@ -51,6 +51,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         pf_detect_options_default(&o);
         o.max_candidates = 6;
         o.max_objects = 2;
+        o.threads = 1 + tail[0] % 3; /* the levels on threads too */
         pf_detections *r = NULL;
         st = pf_detect(d, &v, &o, &r);
         check(st == PF_OK || st == PF_ERR_SIZE || st == PF_ERR_NOMEM);
