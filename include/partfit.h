@@ -56,6 +56,7 @@ enum pf_status {
     PF_ERR_DEGENERATE,  /* too few points, or a degenerate (e.g. collinear) configuration */
     PF_ERR_MISMATCH,    /* parts that must agree do not (e.g. feature dimension vs model) */
     PF_ERR_NOT_FOUND,   /* a requested item does not exist */
+    PF_ERR_LIMIT,       /* a work limit the caller set was reached before the answer */
     PF_STATUS_COUNT_    /* not a status: the number of them */
 };
 
@@ -972,6 +973,11 @@ typedef struct pf_search_params {
                                   straight to the threshold, which pays for searches that mostly
                                   find nothing (a detector's pyramid levels). At most 64. The
                                   result is the same: it changes only the work */
+    double max_fits;           /* > 0: a search that would evaluate more fits than this (the
+                                  count in pf_search_stats) stops and returns PF_ERR_LIMIT,
+                                  writing nothing; the exact search's worst case grows like
+                                  the brute force, and a caller facing models or candidates it
+                                  does not control can bound its time. Default 0: no limit */
 } pf_search_params;
 
 typedef struct pf_detection {
@@ -1105,6 +1111,9 @@ typedef struct pf_detect_options {
                                    caller's among them (1 to 64; default 1); the results are
                                    the same. Where threads cannot be made (WebAssembly without
                                    them) the levels run one after another */
+    double max_search_fits;     /* > 0: each level's search may evaluate at most this many fits,
+                                   else pf_detect returns PF_ERR_LIMIT (the search's max_fits);
+                                   for bundles one does not trust. Default 0: no limit */
 } pf_detect_options;
 
 PF_API void pf_detect_options_default(pf_detect_options *options);

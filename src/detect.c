@@ -506,6 +506,7 @@ void pf_detect_options_default(pf_detect_options *o)
     o->min_edge_support = 0.6;
     o->refine_radius = 3;
     o->threads = 1;
+    o->max_search_fits = 0;
 }
 
 void pf_detections_free(pf_detections *r)
@@ -530,7 +531,7 @@ static enum pf_status check_options(const pf_detect_options *o)
         !(o->search_rigidity >= 0 && o->search_rigidity <= 1) ||
         !(o->min_edge_support >= 0 && o->min_edge_support <= 1) ||
         !(o->refine_radius == 0 || (o->refine_radius >= 1 && o->refine_radius <= 64)) ||
-        o->threads == 0 || o->threads > MAX_THREADS)
+        o->threads == 0 || o->threads > MAX_THREADS || !(o->max_search_fits >= 0))
         return PF_ERR_ARG;
     return PF_OK;
 }
@@ -948,6 +949,7 @@ static void run_level(level_job *job)
         /* A level mostly holds no object, and then deepening passes only add work: straight
          * to the threshold (make eval: a quarter less time an image, the same detections). */
         sp.deepening_passes = 0;
+        sp.max_fits = options->max_search_fits;
         sp.seed_members = options->seed_members;
         /* The search's rigidity bar is lower than the reported objects': the best fit to a
          * level's corners claims them, and when it is not rigid enough to report, those

@@ -123,6 +123,9 @@ typedef struct search {
     int best_assign[PF_MAX_PARTS]; /* ranks, as evaluated */
     double best_conf;
     double fits, leaves;
+    double fits_before;  /* of the rounds before this one */
+    double max_fits;     /* > 0: the caller's work limit (pf_search_params.max_fits) */
+    bool over;           /* it was reached: everything returns */
 } search;
 
 /* Per-search-path state. */
@@ -165,6 +168,14 @@ static double bound_of(const search *s)
 static double tol_of(double bound)
 {
     return isfinite(bound) ? TOL * (1 + fabs(bound)) : 0;
+}
+
+/* Whether the caller's work limit is reached (then, and ever after, every step returns). */
+static bool over_limit(search *s)
+{
+    if (!s->over && s->max_fits > 0 && s->fits_before + s->fits > s->max_fits)
+        s->over = true;
+    return s->over;
 }
 
 /* ---- the objective, shared by both searches -------------------------------------------- */
@@ -275,6 +286,8 @@ static bool seed_within(const search *s, const int *assign);
 
 static void brute(search *s, int *assign, size_t j, size_t n_missing)
 {
+    if (over_limit(s))
+        return;
     if (j == s->m) {
         if (seed_within(s, assign))
             leaf(s, assign);
@@ -554,6 +567,8 @@ static void complete(search *s, state *st, list *lists, size_t depth);
 /* Undecided points' lists at a node: inherited, or from the floors at the root. */
 static void node(search *s, state *st, list *parent, size_t depth)
 {
+    if (over_limit(s))
+        return;
     size_t m = s->m;
     size_t undecided[PF_MAX_PARTS], nu = 0;
     for (size_t j = 0; j < m; j++)
@@ -1155,7 +1170,7 @@ static void last_level(search *s, state *st, seed *sd)
         return;
     size_t start = sd->rank[d - 1] + 1, limit = member_limit(s, d);
     double base_miss = -s->mu * (double)st->n_missing;
-    for (size_t r = start; r < limit; r++) {
+    for (size_t r = start; r < limit && !over_limit(s); r++) {
         if (s->used[r] || !within_extent(s, st->assign, r))
             continue;
         double bound = bound_of(s), tol = tol_of(bound);
@@ -1248,7 +1263,7 @@ static void seed_level(search *s, state *st, seed *sd)
             indep[n_indep++] = j;
     }
     size_t start = t == 0 ? 0 : sd->rank[t - 1] + 1, limit = member_limit(s, t);
-    for (size_t r = start; r < limit; r++) {
+    for (size_t r = start; r < limit && !over_limit(s); r++) {
         if (s->count_only && s->prefixes > s->count_cap)
             return;
         if (s->used[r] || !within_extent(s, st->assign, r))
@@ -1406,6 +1421,7 @@ void pf_search_params_default(pf_search_params *params)
     params->accept_user = NULL;
     params->accept_near = NULL;
     params->deepening_passes = DEEPENING_PASSES;
+    params->max_fits = 0;
 }
 
 double pf_search_count(size_t m, size_t n, size_t max_missing)
@@ -1440,7 +1456,7 @@ enum pf_status pf_search(const pf_shape *shape, const pf_candidate *candidates, 
         params->threshold == INFINITY || !(params->min_scale >= 0) ||
         !(params->max_scale >= params->min_scale) || isinf(params->min_scale) ||
         !(params->max_extent > 0) || params->seed_members > 4 ||
-        params->deepening_passes > MAX_DEEPENING_PASSES ||
+        params->deepening_passes > MAX_DEEPENING_PASSES || !(params->max_fits >= 0) ||
         (params->exhaustive != 0 && params->exhaustive != 1))
         return PF_ERR_ARG;
     for (size_t i = 0; i < n; i++)
@@ -1462,6 +1478,7 @@ enum pf_status pf_search(const pf_shape *shape, const pf_candidate *candidates, 
     s.accept = params->accept;
     s.accept_user = params->accept_user;
     s.accept_near = params->accept ? params->accept_near : NULL;
+    s.max_fits = params->max_fits; /* INFINITY: no limit either */
     s.mu = shape->missing_penalty;
     s.offset = s.mu * ((double)s.m - (double)s.dim - 1);
     /* The default: two points beyond what any map fits, each fitting well. */
@@ -1507,8 +1524,12 @@ enum pf_status pf_search(const pf_shape *shape, const pf_candidate *candidates, 
         s.cache_used = pf__calloc(CACHE_SIZE, 1);
     }
     unsigned char *taken = pf__calloc(cap_n, 1);
+    /* The detections go to the caller only once the search is through: a limit reached
+     * leaves its array as it was. Each takes a candidate at least. */
+    size_t room = capacity < cap_n + 1 ? capacity : cap_n + 1;
+    pf_detection *found_det = pf__malloc(room, sizeof *found_det);
     if (!s.c || !s.used || !s.compat || !s.compat_len || !s.pool || !s.cell_start ||
-        !s.cell_item || (!shape->subsets && (!s.cache || !s.cache_used)) || !taken)
+        !s.cell_item || (!shape->subsets && (!s.cache || !s.cache_used)) || !taken || !found_det)
         goto done;
     size_t found = 0;
     double fits = 0, leaves = 0;
@@ -1526,6 +1547,7 @@ enum pf_status pf_search(const pf_shape *shape, const pf_candidate *candidates, 
         s.seed_members = params->seed_members > 0 && params->seed_members < s.dim + 1
                              ? params->seed_members
                              : s.dim + 1;
+        s.fits_before = fits;
         s.fits = s.leaves = 0;
         if (s.n > 0) {
             state st;
@@ -1570,14 +1592,20 @@ enum pf_status pf_search(const pf_shape *shape, const pf_candidate *candidates, 
         }
         fits += s.fits;
         leaves += s.leaves;
-        if (!s.have_best)
+        if (s.over) {
+            status = PF_ERR_LIMIT;
+            goto done;
+        }
+        if (!s.have_best || found == room)
             break;
-        pf_detection *det = &detections[found++];
+        pf_detection *det = &found_det[found++];
         make_detection(&s, s.best_assign, s.best_F, s.best_conf, det);
         for (size_t j = 0; j < s.m; j++)
             if (s.best[j] >= 0)
                 taken[s.best[j]] = 1;
     }
+    if (found > 0)
+        memcpy(detections, found_det, found * sizeof *found_det);
     *n_detections = found;
     if (stats) {
         stats->fits = fits;
@@ -1595,5 +1623,6 @@ done:
     free(s.cache);
     free(s.cache_used);
     free(taken);
+    free(found_det);
     return status;
 }

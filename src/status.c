@@ -25,6 +25,7 @@ const char *pf_status_str(enum pf_status status)
     case PF_ERR_DEGENERATE: return "too few points or a degenerate configuration";
     case PF_ERR_MISMATCH: return "parts that must agree do not (e.g. feature dimension and model)";
     case PF_ERR_NOT_FOUND: return "the requested item does not exist";
+    case PF_ERR_LIMIT: return "a work limit was reached before the answer";
     case PF_STATUS_COUNT_: break;
     }
     return "unknown status";

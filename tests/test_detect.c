@@ -348,6 +348,11 @@ static void test_level_test_options(void **state)
     assert_int_equal(pf_detect(d, &v, &o, &r), PF_ERR_ARG);
     o.threads = 65;
     assert_int_equal(pf_detect(d, &v, &o, &r), PF_ERR_ARG);
+    pf_detect_options_default(&o);
+    o.max_search_fits = NAN;
+    assert_int_equal(pf_detect(d, &v, &o, &r), PF_ERR_ARG);
+    o.max_search_fits = -1;
+    assert_int_equal(pf_detect(d, &v, &o, &r), PF_ERR_ARG);
     free(px);
     pf_detector_free(d);
 }
@@ -451,6 +456,19 @@ static void test_levels_on_threads(void **state)
         pf_detections_free(one);
     }
     assert_true(found >= 1); /* the demo scene's cube: the comparison covers objects */
+    /* A work limit too small for a level's search: an error, and no result. */
+    {
+        pf_synth_truth truth;
+        assert_int_equal(pf_synth_render(&sp, 23, PF_RGB8, px, sp.width * 3, &truth), PF_OK);
+        pf_image_view v = {px, sp.width, sp.height, sp.width * 3, PF_RGB8};
+        pf_detect_options o;
+        pf_detect_options_default(&o);
+        o.max_search_fits = 10;
+        o.threads = 2;
+        pf_detections *r = (pf_detections *)1;
+        assert_int_equal(pf_detect(d, &v, &o, &r), PF_ERR_LIMIT);
+        assert_null(r);
+    }
     free(px);
     pf_detector_free(d);
 }

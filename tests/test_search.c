@@ -526,6 +526,58 @@ static void test_two_objects(void **state)
     pf_shape_free(shape);
 }
 
+/* A work limit: reached, the search says so and writes nothing; not reached, it changes
+ * nothing. The search's own count of fits is the measure, so this is the same everywhere. */
+static void test_work_limit(void **state)
+{
+    (void)state;
+    pf_shape *shape;
+    assert_int_equal(pf_shape_cube(3, &shape), PF_OK);
+    pf_shape_desc d;
+    pf_shape_describe(shape, &d);
+    pf_search_params p;
+    pf_search_params_default(&p);
+    pf_candidate c[30];
+    int truth[30];
+    for (int t = 0; t < 6; t++) {
+        instance(&d, 30, t % 3, 0.02, c, truth, false);
+        p.exhaustive = 0;
+        p.max_fits = 0;
+        pf_detection free_run[3], limited[3];
+        size_t nf, nl;
+        pf_search_stats sf, sl;
+        assert_int_equal(pf_search(shape, c, 30, &p, free_run, 3, &nf, &sf), PF_OK);
+        assert_true(sf.fits > 100);
+        p.max_fits = sf.fits; /* just enough */
+        assert_int_equal(pf_search(shape, c, 30, &p, limited, 3, &nl, &sl), PF_OK);
+        assert_int_equal(nl, nf);
+        assert_true(sl.fits == sf.fits);
+        if (nf > 0)
+            assert_memory_equal(limited, free_run, nf * sizeof free_run[0]);
+        p.max_fits = sf.fits / 10; /* too little: nothing written */
+        memset(limited, 0x5a, sizeof limited);
+        nl = 77;
+        pf_search_stats untouched = {-1, -1};
+        assert_int_equal(pf_search(shape, c, 30, &p, limited, 3, &nl, &untouched), PF_ERR_LIMIT);
+        assert_int_equal(nl, 77);
+        assert_true(untouched.fits == -1);
+        for (size_t k = 0; k < sizeof limited; k++)
+            assert_int_equal(((unsigned char *)limited)[k], 0x5a);
+    }
+    /* The brute force counts the same way. */
+    p.exhaustive = 1;
+    p.max_fits = 1000;
+    pf_detection one;
+    size_t n1;
+    assert_int_equal(pf_search(shape, c, 9, &p, &one, 1, &n1, NULL), PF_ERR_LIMIT);
+    p.max_fits = NAN;
+    assert_int_equal(pf_search(shape, c, 9, &p, &one, 1, &n1, NULL), PF_ERR_ARG);
+    p.max_fits = -1;
+    assert_int_equal(pf_search(shape, c, 9, &p, &one, 1, &n1, NULL), PF_ERR_ARG);
+    assert_string_equal(pf_status_str(PF_ERR_LIMIT), "a work limit was reached before the answer");
+    pf_shape_free(shape);
+}
+
 static void test_deterministic(void **state)
 {
     (void)state;
@@ -676,6 +728,7 @@ int main(void)
         cmocka_unit_test(test_accept_near),
         cmocka_unit_test(test_invariance),
         cmocka_unit_test(test_two_objects),          cmocka_unit_test(test_deterministic),
+        cmocka_unit_test(test_work_limit),
         cmocka_unit_test(test_count),                cmocka_unit_test(test_bad_input),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -113,7 +113,7 @@ static char *finish(text_buf *b)
     X(min_size) X(max_size) X(level_ratio) X(max_candidates) X(candidate_threshold)           \
     X(min_distance) X(max_missing) X(threshold) X(confidence_weight) X(max_objects) X(step)      \
     X(cascade) X(exact) X(keep_heatmap) X(min_rigidity) X(min_edge_support) X(extra_candidates) \
-    X(refine_radius) X(search_rigidity) X(seed_members)
+    X(refine_radius) X(search_rigidity) X(seed_members) X(max_search_fits)
 
 #define OPTION_NAME(name) #name ","
 #define OPTION_INDEX(name) OPT_##name,
@@ -173,6 +173,7 @@ EXPORT int pfw_detect(const pf_detector *detector, const uint8_t *rgba, size_t w
     set_double(&o.refine_radius, opts[OPT_refine_radius]);
     set_double(&o.search_rigidity, opts[OPT_search_rigidity]);
     set_count(&o.seed_members, opts[OPT_seed_members], SIZE_MAX);
+    set_double(&o.max_search_fits, opts[OPT_max_search_fits]);
     size_t stride = width * 4;
     if (width != 0 && stride / 4 != width)
         return PF_ERR_SIZE;

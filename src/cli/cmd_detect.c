@@ -39,6 +39,8 @@ static const char detect_usage[] =
     "  --min-size F --max-size F   cube sizes searched, over the image's shorter side\n"
     "                       (default 0.2 and 0.9)\n"
     "  --threads N          pyramid levels on up to N threads (default 1; the same result)\n"
+    "  --max-search-fits N  a level's search may evaluate at most N fits, else an error\n"
+    "                       (default no limit; for bundles one does not trust)\n"
     "  --full               the full heatmap instead of the cascade\n"
     "  --exact              exact-mode SVM (libsvm's values; slow)\n"
     "  --quiet              no progress bar\n";
@@ -212,6 +214,8 @@ int cmd_detect(int argc, char **argv)
             opt.step = strtoul(argv[++i], NULL, 10);
         } else if (v && !strcmp(a, "-K")) {
             opt.max_candidates = strtoul(argv[++i], NULL, 10);
+        } else if (v && !strcmp(a, "--max-search-fits")) {
+            opt.max_search_fits = atof(argv[++i]);
         } else if (v && !strcmp(a, "--threads")) {
             opt.threads = strtoul(argv[++i], NULL, 10);
         } else if (v && !strcmp(a, "--seed-members")) {

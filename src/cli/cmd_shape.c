@@ -319,6 +319,7 @@ static void fit_usage(FILE *to)
             "  --max-extent D      observed candidates of one object at most D apart (default any)\n"
             "  --seed-candidates N an object's seed must lie among the N most confident\n"
             "                      candidates; the rest may only complete one (default all)\n"
+            "  --max-fits N        stop with an error after N fits (default no limit)\n"
             "  --deepening N       at most N deepening passes before the threshold's (default 4;\n"
             "                      0 suits inputs that mostly hold nothing; the same result)\n"
             "  --exhaustive        try every assignment (the definition; small inputs only)\n");
@@ -361,6 +362,8 @@ int cmd_fit(int argc, char **argv)
             sp.max_extent = strtod(v, &end), i++;
         } else if (v && !strcmp(a, "--seed-candidates")) {
             sp.seed_candidates = strtoull(v, &end, 10), i++;
+        } else if (v && !strcmp(a, "--max-fits")) {
+            sp.max_fits = strtod(v, &end), i++;
         } else if (v && !strcmp(a, "--deepening")) {
             sp.deepening_passes = strtoull(v, &end, 10), i++;
         } else {

@@ -38,6 +38,11 @@ test "$(pts "$tmp/out.json")" != "$(pts "$tmp/raw.json")"
 "$tool" detect --json --threads 3 "$scene" | sed 's/"timing_ms".*//' > "$tmp/threads.txt"
 sed 's/"timing_ms".*//' "$tmp/out.json" | cmp - "$tmp/threads.txt"
 
+# A work limit too small for the search: an error that says so, nothing on stdout.
+if "$tool" detect --json --max-search-fits 10 "$scene" > "$tmp/lim.out" 2> "$tmp/lim.err"; then exit 1; fi
+grep -q "work limit" "$tmp/lim.err"
+test ! -s "$tmp/lim.out"
+
 # Two images: one JSON object a line.
 "$tool" detect --json --quiet "$scene" "$scene" > "$tmp/two.json"
 test "$(wc -l < "$tmp/two.json")" -eq 2

@@ -60,6 +60,11 @@ for model in models/cube2d.shape models/cube3d.shape; do
     cmp "$tmp/a.txt" "$tmp/b.txt"
 done
 if "$tool" fit --shape models/cube2d.shape --deepening 65 < "$tmp/cands.json" 2>/dev/null; then exit 1; fi
+# A work limit: too small, a clear error; large enough, the same output.
+if "$tool" fit --shape models/cube3d.shape --max-fits 3 < "$tmp/cands.json" 2>"$tmp/err"; then exit 1; fi
+grep -q "work limit" "$tmp/err"
+"$tool" fit --shape models/cube3d.shape --json --max-fits 1e12 < "$tmp/cands.json" | sed 's/"timing_ms".*//' > "$tmp/b.txt"
+"$tool" fit --shape models/cube3d.shape --json < "$tmp/cands.json" | sed 's/"timing_ms".*//' | cmp - "$tmp/b.txt"
 if "$tool" fit --shape models/cube2d.shape --max-extent 0 < "$tmp/cands.json" 2>/dev/null; then exit 1; fi
 if "$tool" fit --shape models/cube2d.shape --max-scale x < "$tmp/cands.json" 2>/dev/null; then exit 1; fi
 # Human-readable output, a type column, an empty list.

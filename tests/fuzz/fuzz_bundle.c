@@ -52,9 +52,11 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         o.max_candidates = 6;
         o.max_objects = 2;
         o.threads = 1 + tail[0] % 3; /* the levels on threads too */
+        o.max_search_fits = 2e5;     /* a hostile model's search can take minutes */
         pf_detections *r = NULL;
         st = pf_detect(d, &v, &o, &r);
-        check(st == PF_OK || st == PF_ERR_SIZE || st == PF_ERR_NOMEM);
+        check(st == PF_OK || st == PF_ERR_SIZE || st == PF_ERR_NOMEM || st == PF_ERR_LIMIT);
+        check(st == PF_OK || r == NULL);
         if (st == PF_OK)
             for (size_t i = 0; i < r->n_objects; i++)
                 check(r->objects[i].n_points >= 1);

@@ -222,6 +222,7 @@ test('bad input gives the core\'s status', async () => {
   assert.equal(statusOf(() => det.detect(image, {refineRadius: 0.5})), 2);
   assert.equal(statusOf(() => det.detect(image, {searchRigidity: 2})), 2);
   assert.equal(statusOf(() => det.detect(image, {seedMembers: 5})), 2);
+  assert.equal(statusOf(() => det.detect(image, {maxSearchFits: -1})), 2);
   assert.equal(statusOf(() => det.detect(image, {maxMissing: 99})), 2);
   assert.equal(statusOf(() => det.detect(image, {minSize: -1})), 2);
   assert.equal(det.detect(image, {threshold: NaN}).objects.length, 0, 'a blank picture holds no cube');
