@@ -1525,7 +1525,8 @@ enum pf_status pf_search(const pf_shape *shape, const pf_candidate *candidates, 
     }
     unsigned char *taken = pf__calloc(cap_n, 1);
     /* The detections go to the caller only once the search is through: a limit reached
-     * leaves its array as it was. Each takes a candidate at least. */
+     * leaves its array as it was. Each takes a candidate, but for one with every point
+     * missing, which could only repeat: room for n + 1 holds them all. */
     size_t room = capacity < cap_n + 1 ? capacity : cap_n + 1;
     pf_detection *found_det = pf__malloc(room, sizeof *found_det);
     if (!s.c || !s.used || !s.compat || !s.compat_len || !s.pool || !s.cell_start ||
