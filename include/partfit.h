@@ -997,7 +997,8 @@ PF_API void pf_search_params_default(pf_search_params *params);
 
 /* candidates: n of them (finite x, y, confidence; type >= -1); detections: room for capacity;
  * stats may be NULL. PF_ERR_NULL, PF_ERR_ARG, PF_ERR_SIZE (capacity 0, n too large),
- * PF_ERR_NOMEM. On success *n_detections (possibly 0) of them are written, best first. */
+ * PF_ERR_NOMEM, PF_ERR_LIMIT (max_fits reached; nothing written). On success *n_detections
+ * (possibly 0) of them are written, best first. */
 PF_API enum pf_status pf_search(const pf_shape *shape, const pf_candidate *candidates, size_t n,
                                 const pf_search_params *params, pf_detection *detections,
                                 size_t capacity, size_t *n_detections, pf_search_stats *stats);
@@ -1153,7 +1154,8 @@ typedef struct pf_detections {
     pf_detect_timing timing;
 } pf_detections;
 
-/* Detects objects in a view; *out gets a result to free with pf_detections_free(). */
+/* Detects objects in a view; *out gets a result to free with pf_detections_free(). On an
+ * error (PF_ERR_LIMIT among them, with max_search_fits) *out is NULL. */
 PF_API enum pf_status pf_detect(const pf_detector *detector, const pf_image_view *image,
                                 const pf_detect_options *options, pf_detections **out);
 PF_API void pf_detections_free(pf_detections *detections);
