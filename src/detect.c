@@ -850,12 +850,16 @@ static void to_object(const pf_detection *det, const pf_shape *shape, double sca
     }
 }
 
-/* One pyramid level's work, done by whichever thread takes it: inputs, then what it found. */
-typedef struct level_job {
+/* What every level of one call shares. */
+typedef struct level_inputs {
     const pf_detector *d;
     const pf_detect_options *options;
     const pf_image *gray;
     double threshold;
+} level_inputs;
+
+/* One pyramid level's work, done by whichever thread takes it: its size, then what it found. */
+typedef struct level_job {
     size_t w, h;        /* the level's size, and */
     double scale;       /* its exact ratio to the image */
     enum pf_status st;
@@ -869,11 +873,11 @@ typedef struct level_job {
     pf_detect_timing timing;
 } level_job;
 
-static void run_level(level_job *job)
+static void run_level(const level_inputs *in, level_job *job)
 {
-    const pf_detector *d = job->d;
-    const pf_detect_options *options = job->options;
-    const pf_image *gray = job->gray;
+    const pf_detector *d = in->d;
+    const pf_detect_options *options = in->options;
+    const pf_image *gray = in->gray;
     const double scale = job->scale;
     /* The max_candidates strongest may seed an object, extra_candidates more may complete one
      * (the search's cost grows with about the fourth power of the first and linearly with the
@@ -935,7 +939,7 @@ static void run_level(level_job *job)
         pf_search_params_default(&sp);
         sp.max_missing = options->max_missing;
         sp.confidence_weight = options->confidence_weight;
-        sp.threshold = job->threshold;
+        sp.threshold = in->threshold;
         /* The level looks for objects of about the training size: the map's scale times the
          * model's extent (about 1.1-1.25 times the image size of a cube, whose longest
          * visible diagonal is shorter than its space diagonal) within a margin of what
@@ -1001,6 +1005,7 @@ static void run_level(level_job *job)
 
 /* Threads take levels in order, coarsest first (their searches cost the most). */
 typedef struct level_queue {
+    const level_inputs *in;
     level_job *jobs;
     size_t n;
 #ifndef PF_NO_THREADS
@@ -1021,15 +1026,16 @@ static int level_worker(void *arg)
 #endif
         if (i >= q->n)
             return 0;
-        run_level(&q->jobs[i]);
+        run_level(q->in, &q->jobs[i]);
     }
 }
 
 /* Runs every job, on up to n_threads threads (the caller's among them); with fewer when the
  * system gives no more, or none where there are no threads (WebAssembly without them). */
-static void run_levels(level_job *jobs, size_t n, size_t n_threads)
+static void run_levels(const level_inputs *in, level_job *jobs, size_t n, size_t n_threads)
 {
     level_queue q;
+    q.in = in;
     q.jobs = jobs;
     q.n = n;
 #ifndef PF_NO_THREADS
@@ -1105,16 +1111,12 @@ enum pf_status pf_detect(const pf_detector *d, const pf_image_view *view,
         }
         level_job *job = &jobs[n_jobs++];
         memset(job, 0, sizeof *job);
-        job->d = d;
-        job->options = options;
-        job->gray = gray;
-        job->threshold = threshold;
         job->w = w;
         job->h = h;
         job->scale = (double)w / (double)gray->width; /* the exact ratio, x and y alike to rounding */
     }
     if (st == PF_OK)
-        run_levels(jobs, n_jobs, options->threads);
+        run_levels(&(level_inputs){d, options, gray, threshold}, jobs, n_jobs, options->threads);
     pf_image_free(gray);
 
     /* Gathered in level order, as one thread would have: the first error, every candidate,
