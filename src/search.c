@@ -562,7 +562,7 @@ static void gather_grid(const search *s, size_t j, list from, double px, double 
     *n_out = n;
 }
 
-static void complete(search *s, state *st, list *lists, size_t depth);
+static void complete(search *s, state *st, list *lists, size_t depth, const pfit *fit);
 
 /* Undecided points' lists at a node: inherited, or from the floors at the root. */
 static void node(search *s, state *st, list *parent, size_t depth)
@@ -683,12 +683,83 @@ again:
                 goto again;
             }
         }
+        complete(s, st, lists, depth, &f);
+        return;
     }
-    complete(s, st, lists, depth);
+    complete(s, st, lists, depth, NULL);
+}
+
+/* What a node's partial fit says of the child that observes point j at a candidate: the
+ * child's map is a rank-one update of it (adding j at z with weight w: A' = A + kappa (z - A x_j)
+ * (M^-1 (x_j - xbar), 1 / W ...)^T, kappa = w / (1 + w h)), and its residual r + kappa e^2
+ * exactly, so the child's first test in node() - can any completion still reach the best
+ * scale-wise - is taken here, without the child's own fit. */
+typedef struct child_test {
+    bool on;
+    double px, py, kappa, md[3], lambda;
+} child_test;
+
+static child_test child_test_of(search *s, const state *st, const pfit *fit, size_t j)
+{
+    child_test ct;
+    memset(&ct, 0, sizeof ct);
+    if (!fit)
+        return ct;
+    uint32_t mask = 1u << j;
+    for (size_t q = 0; q < s->m; q++)
+        if (st->assign[q] >= 0)
+            mask |= 1u << q;
+    pf__subset scratch;
+    const pf__subset *child = subset_of(s, mask, &scratch);
+    const pf__subset *sub = fit->sub;
+    if (!child->ok)
+        return ct;
+    const double *x = s->shape->x[j];
+    double dx[3] = {0, 0, 0}, q = 0;
+    ct.px = fit->t[0];
+    ct.py = fit->t[1];
+    for (size_t a = 0; a < s->dim; a++) {
+        ct.px += fit->L[0][a] * x[a];
+        ct.py += fit->L[1][a] * x[a];
+        dx[a] = x[a] - sub->xbar[a];
+    }
+    for (size_t a = 0; a < s->dim; a++) {
+        for (size_t b = 0; b < s->dim; b++)
+            ct.md[a] += sub->Minv[a][b] * dx[b];
+        q += dx[a] * ct.md[a];
+    }
+    double w = s->shape->weight[j], h = 1 / sub->W + (q > 0 ? q : 0);
+    ct.kappa = w / (1 + w * h);
+    ct.lambda = child->lambda;
+    ct.on = true;
+    return ct;
+}
+
+/* False when the child observing the point at c cannot reach the best: node()'s scale test
+ * with the child's residual and map, and a slack gamma at least the child's. */
+static bool child_may_win(search *s, const child_test *ct, const pfit *fit, const cand *c,
+                          double gamma)
+{
+    if (!ct->on || !(ct->lambda > 2 * gamma))
+        return true;
+    s->fits++; /* the child's map, by the update */
+    double ex = c->x - ct->px, ey = c->y - ct->py;
+    double L[2][3];
+    for (size_t a = 0; a < 3; a++) {
+        L[0][a] = fit->L[0][a] + ct->kappa * ex * ct->md[a];
+        L[1][a] = fit->L[1][a] + ct->kappa * ey * ct->md[a];
+    }
+    double fro2, prod = pf__map_area(s->dim, (const double(*)[3])L, &fro2);
+    /* Margins as partial_fit's, wider: a smaller residual and a larger abar only let more
+     * children through. */
+    double abar = 0.5 * sqrt(fro2 + 2 * prod) * (1 + 1e-9) + 1e-300;
+    double r = (fit->r + ct->kappa * (ex * ex + ey * ey)) * (1 - 1e-9);
+    double lambda = ct->lambda;
+    return lambda * (2 * gamma * abar * abar - r) + 2 * gamma * r >= 0;
 }
 
 /* Branches on the undecided point with the fewest choices. */
-static void complete(search *s, state *st, list *lists, size_t depth)
+static void complete(search *s, state *st, list *lists, size_t depth, const pfit *fit)
 {
     size_t m = s->m, best_j = m, best_len = SIZE_MAX;
     for (size_t j = 0; j < m; j++)
@@ -705,6 +776,7 @@ static void complete(search *s, state *st, list *lists, size_t depth)
     for (size_t i = 0; i < m; i++)
         if (st->assign[i] == UNDECIDED && i != j)
             g[nu++] = cap_of(s, lists[i]);
+    child_test ct = child_test_of(s, st, fit, j);
     for (size_t k = 0; k < l.len; k++) {
         size_t rank = l.item[k];
         if (s->used[rank] || !within_extent(s, st->assign, rank))
@@ -714,6 +786,10 @@ static void complete(search *s, state *st, list *lists, size_t depth)
                     completion(g, nu, k_left, s->mu);
         if (ub < bound - tol)
             break; /* the rest have lower confidence */
+        if (!child_may_win(s, &ct, fit, &s->c[rank], ub - bound + tol))
+            continue;
+        if (over_limit(s))
+            return;
         s->used[rank] = 1;
         st->assign[j] = (int)rank;
         st->conf += s->c[rank].conf;
