@@ -1150,6 +1150,7 @@ static bool seed_check(search *s, const cand *z1, const double Zd[2][3], const p
     if (s->accept_near && isfinite(dmax) &&
         !s->accept_near((const double(*)[3])L, dmax * (1 + 1e-9), s->accept_user))
         return false;
+    double dmax_asked = dmax;
     double budget = 2 * gamma * smax * (1 + 1e-9);
     double K = (double)n_others, value[PF_MAX_PARTS];
     memcpy(value, g, n_others * sizeof *g);
@@ -1188,6 +1189,10 @@ static bool seed_check(search *s, const cand *z1, const double Zd[2][3], const p
             budget = 2 * gamma * smax * (1 + 1e-9);
         }
     }
+    /* The look-ups may have narrowed how far a completion can move the map: ask again. */
+    if (s->accept_near && dmax < dmax_asked &&
+        !s->accept_near((const double(*)[3])L, dmax * (1 + 1e-9), s->accept_user))
+        return false;
     return true;
 }
 
