@@ -862,42 +862,13 @@ enum pf_status pf_annotations_load_file(const char *path, pf_annotations **out)
     *out = NULL;
     if (!path)
         return PF_ERR_NULL;
-    FILE *f = fopen(path, "rb");
-    if (!f)
-        return PF_ERR_IO;
-    /* Read in chunks up to the limit, not by the file's claimed size: pipes have none. */
-    char *buf = NULL;
-    size_t len = 0, cap = 0;
-    enum pf_status status = PF_OK;
-    for (;;) {
-        if (len == cap) {
-            /* One byte beyond the limit tells a file that is too large. */
-            size_t grown = cap ? cap * 2 : 65536;
-            if (grown > PF_ANNOTATIONS_MAX_BYTES + 1)
-                grown = PF_ANNOTATIONS_MAX_BYTES + 1;
-            if (len == grown) {
-                status = PF_ERR_SIZE;
-                break;
-            }
-            char *b = realloc(buf, grown);
-            if (!b) {
-                status = PF_ERR_NOMEM;
-                break;
-            }
-            buf = b;
-            cap = grown;
-        }
-        size_t n = fread(buf + len, 1, cap - len, f);
-        len += n;
-        if (n == 0) {
-            if (ferror(f))
-                status = PF_ERR_IO;
-            break;
-        }
-    }
-    fclose(f);
-    if (status == PF_OK)
-        status = pf_annotations_load_buffer(buf ? buf : "", len, out);
+    /* One byte beyond the limit tells a file that is too large (the buffer loader says so). */
+    char *buf;
+    size_t len;
+    enum pf_status status = pf__read_file(path, PF_ANNOTATIONS_MAX_BYTES + 1, &buf, &len);
+    if (status != PF_OK)
+        return status;
+    status = pf_annotations_load_buffer(buf, len, out);
     free(buf);
     return status;
 }

@@ -828,16 +828,24 @@ typedef struct seed {
     size_t level[PF_MAX_PARTS];  /* prefix length a point became dependent at; 0 = not yet */
 } seed;
 
-static double distance_to_span(const search *s, const seed *sd, size_t j)
+/* Model point j less the first member, less its part in the members' span, into v; its length. */
+static double off_span(const search *s, const seed *sd, size_t j, double v[3])
 {
     const double *o = s->shape->x[sd->point[0]], *x = s->shape->x[j];
-    double v[3] = {x[0] - o[0], x[1] - o[1], x[2] - o[2]};
+    for (size_t a = 0; a < 3; a++)
+        v[a] = x[a] - o[a];
     for (size_t k = 0; k < sd->n_basis; k++) {
         double p = v[0] * sd->basis[k][0] + v[1] * sd->basis[k][1] + v[2] * sd->basis[k][2];
         for (size_t a = 0; a < 3; a++)
             v[a] -= p * sd->basis[k][a];
     }
     return sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+}
+
+static double distance_to_span(const search *s, const seed *sd, size_t j)
+{
+    double v[3];
+    return off_span(s, sd, j, v);
 }
 
 /* Floors for a state from the seed: dependent points rank below the member they became
@@ -859,14 +867,7 @@ static void add_member(const search *s, seed *sd, size_t rank, size_t j)
     sd->point[sd->t] = j;
     sd->t++;
     if (sd->t > 1) {
-        const double *o = s->shape->x[sd->point[0]], *x = s->shape->x[j];
-        double v[3] = {x[0] - o[0], x[1] - o[1], x[2] - o[2]};
-        for (size_t k = 0; k < sd->n_basis; k++) {
-            double p = v[0] * sd->basis[k][0] + v[1] * sd->basis[k][1] + v[2] * sd->basis[k][2];
-            for (size_t a = 0; a < 3; a++)
-                v[a] -= p * sd->basis[k][a];
-        }
-        double len = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+        double v[3], len = off_span(s, sd, j, v);
         for (size_t a = 0; a < 3; a++)
             sd->basis[sd->n_basis][a] = v[a] / len;
         sd->n_basis++;
@@ -1098,6 +1099,20 @@ static void prepare_hyp(search *s, const seed *sd, hyp *h)
     h->tp = tuple_of(s, points);
 }
 
+/* node()'s scale bounds for a complete seed, whose map interpolates its members (residual 0):
+ * how far a completion that can still win may move the map (*dmax) and its largest scale
+ * squared (*smax), INFINITY when unbounded; false when no completion's scale is in range. */
+static bool seed_scale_bounds(const search *s, double lambda, double gamma, double abar,
+                              double *dmax, double *smax)
+{
+    *dmax = *smax = INFINITY;
+    if (lambda > 2 * gamma) {
+        *dmax = abar * (2 * gamma + sqrt(2 * gamma * lambda)) / (lambda - 2 * gamma);
+        *smax = (abar + *dmax) * (abar + *dmax);
+    }
+    return !s->scale_range || scale_range_bounds(s, lambda, gamma, abar, 0, dmax, smax);
+}
+
 /* Can a complete seed still lead to an assignment at least as good as the best? node()'s
  * bounds at the seed, with its map interpolated from the tuple table (L = Zd Einv, Zd the image
  * edges from the first member z1) and each other point's disc looked up in turn, stopping as
@@ -1119,14 +1134,8 @@ static bool seed_check(search *s, const cand *z1, const double Zd[2][3], const p
                 L[row][a] += Zd[row][k] * tp->Einv[k][a];
     double fro2, prod = pf__map_area(d, (const double(*)[3])L, &fro2);
     double abar = 0.5 * sqrt(fro2 + 2 * prod) * (1 + 1e-12) + 1e-300;
-    double gamma = ub - bound + tol, lambda = tp->lambda;
-    double dmax = INFINITY, smax = INFINITY;
-    if (lambda > 2 * gamma) {
-        dmax = abar * (2 * gamma + sqrt(2 * gamma * lambda)) / (lambda - 2 * gamma);
-        smax = (abar + dmax) * (abar + dmax);
-    }
-    /* The seed's map interpolates its members: residual 0. */
-    if (s->scale_range && !scale_range_bounds(s, lambda, gamma, abar, 0, &dmax, &smax))
+    double gamma = ub - bound + tol, lambda = tp->lambda, dmax, smax;
+    if (!seed_scale_bounds(s, lambda, gamma, abar, &dmax, &smax))
         return false;
     if (!isfinite(smax))
         return true;
@@ -1179,12 +1188,7 @@ static bool seed_check(search *s, const cand *z1, const double Zd[2][3], const p
             if (ub < bound - tol)
                 return false;
             gamma = ub - bound + tol;
-            dmax = smax = INFINITY;
-            if (lambda > 2 * gamma) {
-                dmax = abar * (2 * gamma + sqrt(2 * gamma * lambda)) / (lambda - 2 * gamma);
-                smax = (abar + dmax) * (abar + dmax);
-            }
-            if (s->scale_range && !scale_range_bounds(s, lambda, gamma, abar, 0, &dmax, &smax))
+            if (!seed_scale_bounds(s, lambda, gamma, abar, &dmax, &smax))
                 return false;
             budget = 2 * gamma * smax * (1 + 1e-9);
         }

@@ -199,18 +199,15 @@ enum pf_status pf_shape_load_file(const char *path, pf_shape **out)
     *out = NULL;
     if (!path)
         return PF_ERR_NULL;
-    FILE *f = fopen(path, "rb");
-    if (!f)
-        return PF_ERR_IO;
-    char *buf = malloc(MAX_FILE_BYTES + 1);
-    if (!buf) {
-        fclose(f);
-        return PF_ERR_NOMEM;
-    }
-    size_t len = fread(buf, 1, MAX_FILE_BYTES + 1, f);
-    bool failed = ferror(f) != 0;
-    fclose(f);
-    enum pf_status status = failed ? PF_ERR_IO : pf_shape_load_buffer(buf, len, out);
+    /* One byte beyond the limit: the buffer loader refuses what is too large. */
+    char *buf;
+    size_t len;
+    enum pf_status status = pf__read_file(path, MAX_FILE_BYTES + 1, &buf, &len);
+    if (status == PF_ERR_SIZE)
+        return PF_ERR_PARSE; /* as pf_shape_load_buffer() calls a file that large */
+    if (status != PF_OK)
+        return status;
+    status = pf_shape_load_buffer(buf, len, out);
     free(buf);
     return status;
 }
@@ -313,18 +310,7 @@ enum pf_status pf_shape_save_file(const pf_shape *shape, const char *path)
     if (!buf)
         return PF_ERR_NOMEM;
     pf_shape_text(shape, buf, size + 1, &written);
-    FILE *f = fopen(path, "wb");
-    enum pf_status status = PF_OK;
-    if (!f)
-        status = PF_ERR_IO;
-    else {
-        if (fwrite(buf, 1, written, f) != written)
-            status = PF_ERR_IO;
-        if (fclose(f) != 0)
-            status = PF_ERR_IO;
-        if (status != PF_OK)
-            remove(path);
-    }
+    enum pf_status status = pf__write_file(path, buf, written);
     free(buf);
     return status;
 }

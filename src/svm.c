@@ -479,33 +479,12 @@ enum pf_status pf_svm_load_file(const char *path, pf_svm_model **out)
     *out = NULL;
     if (!path)
         return PF_ERR_NULL;
-    FILE *f = fopen(path, "rb");
-    if (!f)
-        return PF_ERR_IO;
-    size_t cap = 1 << 16, len = 0;
-    char *buf = malloc(cap);
-    enum pf_status status = buf ? PF_OK : PF_ERR_NOMEM;
-    while (status == PF_OK) {
-        if (len == cap) {
-            char *bigger = cap <= SIZE_MAX / 2 ? realloc(buf, cap * 2) : NULL;
-            if (!bigger) {
-                status = PF_ERR_NOMEM;
-                break;
-            }
-            buf = bigger;
-            cap *= 2;
-        }
-        size_t got = fread(buf + len, 1, cap - len, f);
-        len += got;
-        if (got == 0) {
-            if (ferror(f))
-                status = PF_ERR_IO;
-            break;
-        }
-    }
-    fclose(f);
-    if (status == PF_OK)
-        status = pf_svm_load_buffer(buf, len, out);
+    char *buf;
+    size_t len;
+    enum pf_status status = pf__read_file(path, SIZE_MAX / 2, &buf, &len);
+    if (status != PF_OK)
+        return status;
+    status = pf_svm_load_buffer(buf, len, out);
     free(buf);
     return status;
 }
@@ -683,13 +662,7 @@ enum pf_status pf_svm_save_file(const pf_svm_model *model, const char *path)
         return PF_ERR_NOMEM;
     struct writer w = {text, 0};
     write_model(model, &w);
-    FILE *f = fopen(path, "wb");
-    enum pf_status status = PF_ERR_IO;
-    if (f) {
-        size_t put_bytes = fwrite(text, 1, need, f);
-        if (fclose(f) == 0 && put_bytes == need)
-            status = PF_OK;
-    }
+    enum pf_status status = pf__write_file(path, text, need);
     free(text);
     return status;
 }
