@@ -8,7 +8,8 @@
 #   make fuzz       libFuzzer harnesses (clang-14), FUZZ_SECONDS each
 #   make wasm       the core as WebAssembly into build/wasm/ (make web: the demo page in build/web/)
 #   make serve      the demo page on http://127.0.0.1:$(PORT)/ (PORT=8080)
-#   make install    PREFIX=/usr/local DESTDIR=  (header, both libraries, partfit.pc, the tool)
+#   make install    PREFIX=/usr/local DESTDIR=  (header, both libraries, partfit.pc, the tool,
+#                   the default model in PREFIX/share/partfit)
 #   make deps       installs the Debian packages the build and tests need, if missing
 #   make clean
 #
@@ -93,6 +94,16 @@ $(BUILD)/obj/src/cli/%.o: src/cli/%.c $(HEADERS)
 	@mkdir -p $(dir $@)
 	$(CC) $(APP_CFLAGS) -c $< -o $@
 
+# The tool looks for its default model where make install puts it, and partfit.pc names the
+# prefix: both are remade when PREFIX changes (the stamp is rewritten only then).
+PREFIX_STAMP := $(BUILD)/prefix.txt
+$(PREFIX_STAMP): FORCE
+	@mkdir -p $(dir $@)
+	@echo '$(PREFIX)' | cmp -s - $@ || echo '$(PREFIX)' > $@
+$(BUILD)/obj/src/cli/cmd_detect.o: $(PREFIX_STAMP)
+$(BUILD)/obj/src/cli/cmd_detect.o: APP_CFLAGS += -DPF_DATADIR=\"$(PREFIX)/share/partfit\"
+.PHONY: FORCE
+
 $(BUILD)/obj/%.o: %.cpp $(HEADERS)
 	@mkdir -p $(dir $@)
 	$(CXX) $(CXXFLAGS_APP) -c $< -o $@
@@ -123,7 +134,7 @@ $(CLILIB): $(filter-out $(CLI_MAIN),$(CLI_OBJ))
 $(TOOL): $(CLI_MAIN) $(CLILIB) $(TRAINLIB) $(STATIC)
 	$(CXX) $(SANITIZE) $(LDFLAGS) -o $@ $(CLI_MAIN) $(CLILIB) $(TRAINLIB) $(STATIC) $(OPENCV_LIBS) $(SVM_LIBS) -lm -lpthread
 
-$(PCFILE): Makefile
+$(PCFILE): Makefile $(PREFIX_STAMP)
 	@mkdir -p $(dir $@)
 	printf '%s\n' 'prefix=$(PREFIX)' 'exec_prefix=$${prefix}' 'libdir=$${exec_prefix}/lib' \
 	  'includedir=$${prefix}/include' '' 'Name: partfit' \
@@ -142,7 +153,8 @@ check-tests: $(TESTS) $(TOOL)
 	  echo "== $$t"; PARTFIT_TOOL=$(TOOL) $$t || { echo "FAILED: $$t"; fail=1; }; \
 	done; \
 	if [ -d tests/cli ]; then for t in tests/cli/*.sh; do \
-	  echo "== $$t"; PARTFIT_TOOL=$(TOOL) sh $$t || { echo "FAILED: $$t"; fail=1; }; \
+	  echo "== $$t"; PARTFIT_TOOL=$(TOOL) PARTFIT_OPT="$(OPT)" PARTFIT_SANITIZE="$(SANITIZE)" \
+	    sh $$t || { echo "FAILED: $$t"; fail=1; }; \
 	done; fi; \
 	exit $$fail
 
@@ -312,10 +324,13 @@ install: all
 	ln -sf libpartfit.so.$(VERSION) $(DESTDIR)$(PREFIX)/lib/libpartfit.so
 	install -m 644 $(PCFILE) $(DESTDIR)$(PREFIX)/lib/pkgconfig/
 	install -m 755 $(TOOL) $(DESTDIR)$(PREFIX)/bin/
+	install -d $(DESTDIR)$(PREFIX)/share/partfit
+	install -m 644 models/cube.pfd $(DESTDIR)$(PREFIX)/share/partfit/
 
 uninstall:
 	rm -f $(DESTDIR)$(PREFIX)/include/partfit.h $(DESTDIR)$(PREFIX)/lib/libpartfit.* \
-	  $(DESTDIR)$(PREFIX)/lib/pkgconfig/partfit.pc $(DESTDIR)$(PREFIX)/bin/partfit
+	  $(DESTDIR)$(PREFIX)/lib/pkgconfig/partfit.pc $(DESTDIR)$(PREFIX)/bin/partfit \
+	  $(DESTDIR)$(PREFIX)/share/partfit/cube.pfd
 
 # ---- Debian packages ----------------------------------------------------------------------
 

@@ -689,11 +689,11 @@ again:
     complete(s, st, lists, depth, NULL);
 }
 
-/* What a node's partial fit says of the child that observes point j at a candidate: the
- * child's map is a rank-one update of it (adding j at z with weight w: A' = A + kappa (z - A x_j)
- * (M^-1 (x_j - xbar), 1 / W ...)^T, kappa = w / (1 + w h)), and its residual r + kappa e^2
- * exactly, so the child's first test in node() - can any completion still reach the best
- * scale-wise - is taken here, without the child's own fit. */
+/* What a node's partial fit says of the child that observes point j at a candidate z: adding
+ * j with weight w moves the weighted least-squares map by a rank-one update, whose linear part
+ * is L' = L + kappa (z - A x_j) (M^-1 (x_j - xbar))^T with kappa = w / (1 + w h), and raises
+ * the residual to exactly r + kappa |z - A x_j|^2. So the child's first test in node() - can
+ * any completion still reach the best, scale-wise - is taken here, without its own fit. */
 typedef struct child_test {
     bool on;
     double px, py, kappa, md[3], lambda;
