@@ -202,6 +202,8 @@ static void test_file_round_trip(void **state)
     remove(path);
     assert_int_equal(pf_annotations_load_file(path, &b), PF_ERR_IO);
     assert_null(b);
+    assert_int_equal(pf_annotations_load_file("/tmp", &b), PF_ERR_IO); /* a directory */
+    assert_null(b);
     assert_int_equal(pf_annotations_save_imglab(a, 0, "/nonexistent-dir/x.xml"), PF_ERR_ARG);
     a->images[0].objects[0].parts[0][0] = 1;
     assert_int_equal(pf_annotations_save_imglab(a, 0, "/nonexistent-dir/x.xml"), PF_ERR_IO);

@@ -132,6 +132,7 @@ static void test_hostile_bundles(void **state)
     assert_int_equal(pf_detector_load_buffer(NULL, 5, &d), PF_ERR_NULL);
     assert_int_equal(pf_detector_load_buffer(text, size, NULL), PF_ERR_NULL);
     assert_int_equal(pf_detector_load_file("/nonexistent/cube.pfd", &d), PF_ERR_IO);
+    assert_int_equal(pf_detector_load_file("/tmp", &d), PF_ERR_IO); /* a directory */
     /* The fuzzer's find: a corner SVM using feature 0, which no descriptor has, loaded and
      * failed only at detection; it is refused when the bundle loads. */
     d = (pf_detector *)text;

@@ -397,6 +397,37 @@ static void test_file_round_trip(void **state)
     assert_int_equal(pf_shape_cube(2, &s), PF_OK);
     assert_int_equal(pf_shape_save_file(s, "/nonexistent/dir/cube.shape"), PF_ERR_IO);
     pf_shape_free(s);
+    /* A directory is no file; a valid model padded with comments past the 1 MiB the format
+     * allows is refused as malformed, whether one byte or much more too large. */
+    assert_int_equal(pf_shape_load_file("/tmp", &s), PF_ERR_IO);
+    assert_null(s);
+    assert_int_equal(pf_shape_cube(3, &s), PF_OK);
+    size_t len;
+    char *text = text_of(s, &len);
+    pf_shape_free(s);
+    const size_t limit = (size_t)1 << 20;
+    for (size_t total = limit - 1; total <= limit + 1; total++)
+        for (size_t big = 0; big < 2; big++) {
+            size_t size = big ? 3 * limit : total;
+            char path[] = "/tmp/partfit-shape-XXXXXX";
+            int fd = mkstemp(path);
+            assert_true(fd >= 0);
+            FILE *f = fdopen(fd, "wb");
+            assert_non_null(f);
+            assert_int_equal(fwrite(text, 1, len, f), len);
+            for (size_t k = len; k < size; k++)
+                fputc(k + 1 == size || (k - len) % 64 == 63 ? '\n' : (k - len) % 64 == 0 ? '#' : 'x',
+                      f);
+            assert_int_equal(fclose(f), 0);
+            enum pf_status want = size <= limit ? PF_OK : PF_ERR_PARSE;
+            assert_int_equal(pf_shape_load_file(path, &s), want);
+            if (want == PF_OK)
+                pf_shape_free(s);
+            else
+                assert_null(s);
+            remove(path);
+        }
+    free(text);
 }
 
 static const char valid[] = "partfit-shape 1\n"

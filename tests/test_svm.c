@@ -1060,6 +1060,8 @@ static void test_format_hostile(void **state)
     assert_int_equal(pf_svm_load_buffer(good_model, 10, NULL), PF_ERR_NULL);
     assert_int_equal(pf_svm_load_file("/nonexistent/model", &m), PF_ERR_IO);
     assert_null(m);
+    assert_int_equal(pf_svm_load_file("/tmp", &m), PF_ERR_IO); /* a directory */
+    assert_null(m);
     assert_int_equal(pf_svm_load_file(NULL, &m), PF_ERR_NULL);
 }
 
