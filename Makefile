@@ -292,6 +292,7 @@ eval: $(EVALS)
 	@rm -f $(BUILD)/eval.txt
 	$(BUILD)/eval/eval_corners $(EVAL_REAL) | tee -a $(BUILD)/eval.txt
 	$(BUILD)/eval/eval_detect $(EVAL_REAL) | tee -a $(BUILD)/eval.txt
+	$(BUILD)/eval/eval_levels $(EVAL_REAL) | tee -a $(BUILD)/eval.txt
 	@echo "(written to $(BUILD)/eval.txt)"
 
 # ---- fuzzing ------------------------------------------------------------------------------

@@ -1,0 +1,254 @@
+// make eval, where the detector loses cubes: each cube on a pyramid level of its own, where it
+// measures the training size (as the detector's nearest level would), with the detector's
+// heatmap and candidates there. Two questions a cube must pass to be found:
+//   - its corners among the level's strongest candidates (the detector's max_candidates +
+//     extra_candidates, 30), within 6% of its size: the corner stage;
+//   - the objective of the labelled corners, with the heatmap's margins there, against the
+//     detector's threshold: whether the shape model and the margins could report it at all,
+//     were every corner found exactly. And the same for the corners that were found.
+// Cubes with at least 5 corners in view; the labels' order is taken as the model's up to its
+// relabelings (pf_cube_relabelings), the best of them.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+extern "C" {
+#include "cli/cli.h"
+}
+
+struct Setup {
+    pf_detector_desc desc;
+    pf_features *bank;
+    pf_detect_options opt;
+    double threshold;
+    size_t k;
+    double tolerance;
+};
+
+struct Tally {
+    int cubes = 0, visible = 0, found = 0, five_found = 0, labelled_pass = 0, found_pass = 0;
+    std::vector<double> labelled_F;
+};
+
+// The best objective over the model's relabelings of these points (observed: which count).
+static double objective(const pf_shape *shape, const double (*pts)[2], const unsigned char *observed,
+                        const double *margin, double beta)
+{
+    const unsigned char *rel = pf_cube_relabelings();
+    double best = -INFINITY;
+    for (int r = 0; r < PF_CUBE_RELABELINGS; r++) {
+        double p[7][2], conf = 0;
+        unsigned char o[7];
+        for (int j = 0; j < 7; j++) {
+            int q = rel[r * 7 + j];
+            p[j][0] = pts[q][0];
+            p[j][1] = pts[q][1];
+            o[j] = observed[q];
+            conf += observed[q] ? margin[q] : 0;
+        }
+        pf_shape_result sr;
+        if (pf_shape_fit(shape, &p[0][0], o, &sr) == PF_OK && std::isfinite(sr.score))
+            best = std::max(best, sr.score + beta * conf);
+    }
+    return best;
+}
+
+// One cube: corners in image pixels (all 7, projected), which are in view.
+static int cube(const Setup &s, const pf_image *gray, const double (*corners)[2],
+                const unsigned char *visible, Tally &t)
+{
+    int n_visible = 0;
+    double size = 0;
+    for (int a = 0; a < 7; a++) {
+        n_visible += visible[a] != 0;
+        for (int b = a + 1; b < 7; b++)
+            size = std::max(size, std::hypot(corners[a][0] - corners[b][0], corners[a][1] - corners[b][1]));
+    }
+    double scale = s.desc.train_size / size;
+    if (n_visible < 5 || scale > 4)
+        return 0; // the detector enlarges at most 4 times
+    size_t w = (size_t)std::lround((double)gray->width * scale), h = (size_t)std::lround((double)gray->height * scale);
+    if (w < 16 || h < 16)
+        return 0;
+    pf_image *level = NULL, *heat = NULL;
+    if (pf_image_resize(gray, w, h, &level) != PF_OK)
+        return 1;
+    pf_heatmap_params hp;
+    pf_heatmap_params_default(&hp);
+    hp.step = s.opt.step;
+    hp.prefilter = s.desc.prefilter;
+    hp.prefilter_threshold = s.desc.prefilter_threshold;
+    pf_heatmap_stats hs;
+    if (pf_heatmap(s.bank, s.desc.corner_svm, level, &hp, &heat, &hs) != PF_OK)
+        return 1;
+    pf_candidate_params cp;
+    pf_candidate_params_default(&cp);
+    cp.threshold = s.opt.candidate_threshold;
+    cp.max_candidates = s.k;
+    cp.min_distance = s.opt.min_distance / (double)s.opt.step;
+    cp.scale = (double)s.opt.step;
+    cp.border = (4 + s.opt.step - 1) / s.opt.step; // the detector's border of 4 level pixels
+    std::vector<pf_candidate> c(s.k);
+    size_t nc = 0;
+    if (pf_heatmap_candidates(heat, &cp, c.data(), s.k, &nc) != PF_OK)
+        return 1;
+    double at[7][2], found_at[7][2], label_margin[7], found_margin[7];
+    unsigned char found[7];
+    int n_found = 0;
+    std::vector<bool> taken(nc);
+    for (int j = 0; j < 7; j++) {
+        at[j][0] = (corners[j][0] + 0.5) * scale - 0.5;
+        at[j][1] = (corners[j][1] + 0.5) * scale - 0.5;
+        long hx = std::lround(at[j][0] / (double)s.opt.step), hy = std::lround(at[j][1] / (double)s.opt.step);
+        hx = std::min(std::max(hx, 0L), (long)heat->width - 1);
+        hy = std::min(std::max(hy, 0L), (long)heat->height - 1);
+        label_margin[j] = heat->data[(size_t)hy * heat->stride + (size_t)hx];
+        int best = -1;
+        double best_d = s.tolerance * s.desc.train_size;
+        for (size_t k = 0; k < nc; k++) {
+            double d = std::hypot(c[k].x - at[j][0], c[k].y - at[j][1]);
+            if (!taken[k] && d <= best_d) {
+                best_d = d;
+                best = (int)k;
+            }
+        }
+        found[j] = visible[j] && best >= 0;
+        if (found[j]) {
+            taken[best] = true;
+            found_at[j][0] = c[best].x;
+            found_at[j][1] = c[best].y;
+            found_margin[j] = c[best].confidence;
+            n_found++;
+        } else {
+            found_at[j][0] = at[j][0];
+            found_at[j][1] = at[j][1];
+            found_margin[j] = 0;
+        }
+    }
+    const pf_shape *shape = s.desc.shapes[0];
+    double beta = s.opt.confidence_weight;
+    double labelled = objective(shape, at, visible, label_margin, beta);
+    double with_found = n_found >= 4 ? objective(shape, found_at, found, found_margin, beta) : -INFINITY;
+    t.cubes++;
+    t.visible += n_visible;
+    t.found += n_found;
+    t.five_found += n_found >= 5;
+    t.labelled_pass += labelled >= s.threshold;
+    t.found_pass += with_found >= s.threshold;
+    t.labelled_F.push_back(labelled);
+    pf_image_free(heat);
+    pf_image_free(level);
+    return 0;
+}
+
+static void report(const char *set, const Tally &t)
+{
+    std::vector<double> f = t.labelled_F;
+    std::sort(f.begin(), f.end());
+    double n = t.cubes ? (double)t.cubes : 1;
+    printf("levels.%s.cubes %d\n", set, t.cubes);
+    printf("levels.%s.corner_recall %.4f\n", set, t.visible ? (double)t.found / t.visible : 0);
+    printf("levels.%s.cubes_with_5_corners_found %.4f\n", set, t.five_found / n);
+    printf("levels.%s.cubes_passing_at_labelled_corners %.4f\n", set, t.labelled_pass / n);
+    printf("levels.%s.median_objective_at_labelled_corners %.2f\n", set, f.empty() ? NAN : f[f.size() / 2]);
+    printf("levels.%s.cubes_passing_at_found_corners %.4f\n", set, t.found_pass / n);
+    fflush(stdout);
+}
+
+int main(int argc, char **argv)
+{
+    const char *model = "models/cube.pfd";
+    std::vector<std::string> real;
+    size_t n_synth = 100;
+    uint64_t seed = 800000; // eval_detect's held-out scenes
+    for (int i = 1; i + 1 < argc; i += 2) {
+        std::string a = argv[i];
+        if (a == "--model") model = argv[i + 1];
+        else if (a == "--real") real.push_back(argv[i + 1]);
+        else if (a == "--synth") n_synth = strtoul(argv[i + 1], NULL, 10);
+        else if (a == "--seed") seed = strtoull(argv[i + 1], NULL, 10);
+        else { fprintf(stderr, "eval_levels: unknown option %s\n", argv[i]); return 2; }
+    }
+    pf_detector *det;
+    if (pf_detector_load_file(model, &det) != PF_OK) {
+        fprintf(stderr, "eval_levels: cannot load %s\n", model);
+        return 1;
+    }
+    Setup s;
+    pf_detector_describe(det, &s.desc);
+    if (pf_features_new(&s.desc.features, &s.bank) != PF_OK)
+        return 1;
+    pf_detect_options_default(&s.opt);
+    s.k = s.opt.max_candidates + s.opt.extra_candidates;
+    s.tolerance = 0.06;
+    pf_shape_desc sd;
+    pf_shape_describe(s.desc.shapes[0], &sd);
+    s.threshold = std::isnan(s.desc.threshold) ? 2 * sd.missing_penalty : s.desc.threshold;
+    if (sd.n_points != 7) {
+        fprintf(stderr, "eval_levels: the bundle's first shape is not a 7-corner cube\n");
+        return 1;
+    }
+
+    if (n_synth > 0) {
+        pf_synth_params sp;
+        pf_synth_params_default(&sp);
+        std::vector<uint8_t> px(sp.width * sp.height * 3);
+        Tally t;
+        for (size_t i = 0; i < n_synth; i++) {
+            pf_synth_truth truth;
+            if (pf_synth_render(&sp, seed + i, PF_RGB8, px.data(), sp.width * 3, &truth) != PF_OK)
+                return 1;
+            pf_image_view v = {px.data(), sp.width, sp.height, sp.width * 3, PF_RGB8};
+            pf_image *gray;
+            if (pf_intensity(&v, &gray) != PF_OK)
+                return 1;
+            for (size_t o = 0; o < truth.n_objects; o++)
+                if (truth.objects[o].is_cube && cube(s, gray, truth.objects[o].corners, truth.objects[o].visible, t))
+                    return 1;
+            pf_image_free(gray);
+        }
+        report("synthetic", t);
+    }
+    for (auto &spec : real) {
+        std::string path = spec;
+        size_t colon = spec.rfind(':'), first = 1, last = (size_t)-1;
+        if (colon != std::string::npos && sscanf(spec.c_str() + colon + 1, "%zu-%zu", &first, &last) == 2)
+            path = spec.substr(0, colon);
+        pf_annotations *ann;
+        if (pf_annotations_load_file(path.c_str(), &ann) != PF_OK) {
+            fprintf(stderr, "eval_levels: cannot load %s\n", path.c_str());
+            return 1;
+        }
+        std::string dir = path.substr(0, path.rfind('/') + 1);
+        Tally t;
+        for (size_t i = first - 1; i < ann->n_images && i < last; i++) {
+            const pf_image_annotation &ia = ann->images[i];
+            cli_image img;
+            if (cli_image_load((dir + ia.file).c_str(), &img) != 0)
+                return 1;
+            pf_image_view v = cli_image_view(&img);
+            pf_image *gray;
+            if (pf_intensity(&v, &gray) != PF_OK)
+                return 1;
+            for (size_t o = 0; o < ia.n_objects; o++) {
+                // Labels in partfit's order where geometry tells (all 7 seen), else as given.
+                pf_object_annotation ob = ia.objects[o];
+                if (ob.n_parts != 7)
+                    continue;
+                pf_cube_canonicalize(&ob);
+                if (cube(s, gray, ob.parts, ob.visible, t))
+                    return 1;
+            }
+            pf_image_free(gray);
+            cli_image_release(&img);
+        }
+        report("real", t);
+        pf_annotations_free(ann);
+    }
+    pf_features_free(s.bank);
+    pf_detector_free(det);
+    return 0;
+}
