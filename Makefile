@@ -53,7 +53,7 @@ TEST_SRC  := $(sort $(wildcard tests/test_*.c))
 BENCH_SRC := $(sort $(wildcard tests/bench/bench_*.c))
 BENCH_CXX := $(sort $(wildcard tests/bench/*.cpp))
 FUZZ_SRC  := $(sort $(wildcard tests/fuzz/fuzz_*.c))
-HEADERS   := include/partfit.h $(wildcard src/*.h src/train/*.h src/cli/*.h tests/*.h tests/bench/*.h)
+HEADERS   := include/partfit.h $(wildcard src/*.h src/train/*.h src/cli/*.h tests/*.h tests/bench/*.h tests/eval/*.h)
 
 CORE_OBJ  := $(CORE_SRC:%.c=$(BUILD)/obj/%.o)
 TRAIN_OBJ := $(TRAIN_SRC:%.c=$(BUILD)/obj/%.o)

@@ -14,9 +14,7 @@
 #include <string>
 #include <vector>
 
-extern "C" {
-#include "cli/cli.h"
-}
+#include "real_photos.h"
 
 struct Cube {
     std::vector<std::pair<double, double>> corners; // visible ones
@@ -193,37 +191,22 @@ int main(int argc, char **argv)
     }
     // Real photos: cubes as annotated.
     for (auto &spec : real) {
-        std::string path = spec, range;
-        size_t colon = spec.rfind(':');
-        size_t first = 1, last = (size_t)-1;
-        if (colon != std::string::npos && sscanf(spec.c_str() + colon + 1, "%zu-%zu", &first, &last) == 2)
-            path = spec.substr(0, colon);
-        pf_annotations *ann;
-        if (pf_annotations_load_file(path.c_str(), &ann) != PF_OK) {
-            fprintf(stderr, "eval_detect: cannot load %s\n", path.c_str());
-            return 1;
-        }
-        std::string dir = path.substr(0, path.rfind('/') + 1);
         Tally t;
-        for (size_t i = first - 1; i < ann->n_images && i < last; i++) {
-            const pf_image_annotation &ia = ann->images[i];
-            cli_image img;
-            if (cli_image_load((dir + ia.file).c_str(), &img) != 0)
-                return 1;
+        bool ok = each_real_photo("eval_detect", spec, [&](const pf_image_annotation &ia, const pf_image_view &v) {
             std::vector<Cube> cubes;
             for (size_t o = 0; o < ia.n_objects; o++)
                 cubes.push_back(make_cube(ia.objects[o].parts, ia.objects[o].visible, ia.objects[o].n_parts));
-            pf_image_view v = cli_image_view(&img);
             pf_detections *r;
             double t0 = now_ms();
             if (pf_detect(det, &v, &opt, &r) != PF_OK)
-                return 1;
+                return false;
             score(r, cubes, t, now_ms() - t0);
             pf_detections_free(r);
-            cli_image_release(&img);
-        }
+            return true;
+        });
+        if (!ok)
+            return 1;
         report("real", t);
-        pf_annotations_free(ann);
     }
     pf_detector_free(det);
     return 0;

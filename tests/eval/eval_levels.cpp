@@ -15,9 +15,7 @@
 #include <string>
 #include <vector>
 
-extern "C" {
-#include "cli/cli.h"
-}
+#include "real_photos.h"
 
 struct Setup {
     pf_detector_desc desc;
@@ -213,40 +211,26 @@ int main(int argc, char **argv)
         report("synthetic", t);
     }
     for (auto &spec : real) {
-        std::string path = spec;
-        size_t colon = spec.rfind(':'), first = 1, last = (size_t)-1;
-        if (colon != std::string::npos && sscanf(spec.c_str() + colon + 1, "%zu-%zu", &first, &last) == 2)
-            path = spec.substr(0, colon);
-        pf_annotations *ann;
-        if (pf_annotations_load_file(path.c_str(), &ann) != PF_OK) {
-            fprintf(stderr, "eval_levels: cannot load %s\n", path.c_str());
-            return 1;
-        }
-        std::string dir = path.substr(0, path.rfind('/') + 1);
         Tally t;
-        for (size_t i = first - 1; i < ann->n_images && i < last; i++) {
-            const pf_image_annotation &ia = ann->images[i];
-            cli_image img;
-            if (cli_image_load((dir + ia.file).c_str(), &img) != 0)
-                return 1;
-            pf_image_view v = cli_image_view(&img);
+        bool ok = each_real_photo("eval_levels", spec, [&](const pf_image_annotation &ia, const pf_image_view &v) {
             pf_image *gray;
             if (pf_intensity(&v, &gray) != PF_OK)
-                return 1;
-            for (size_t o = 0; o < ia.n_objects; o++) {
+                return false;
+            bool fine = true;
+            for (size_t o = 0; fine && o < ia.n_objects; o++) {
                 // Labels in partfit's order where geometry tells (all 7 seen), else as given.
                 pf_object_annotation ob = ia.objects[o];
                 if (ob.n_parts != 7)
                     continue;
                 pf_cube_canonicalize(&ob);
-                if (cube(s, gray, ob.parts, ob.visible, t))
-                    return 1;
+                fine = cube(s, gray, ob.parts, ob.visible, t) == 0;
             }
             pf_image_free(gray);
-            cli_image_release(&img);
-        }
+            return fine;
+        });
+        if (!ok)
+            return 1;
         report("real", t);
-        pf_annotations_free(ann);
     }
     pf_features_free(s.bank);
     pf_detector_free(det);
