@@ -15,6 +15,16 @@
 #define TEST_RNG_SEED 0xda3e39cb94b95bdbull
 #include "rand.h"
 
+/* Where most tests start: the ideal cube of a dimension, its description and (p not NULL) the
+ * default search parameters. */
+static void cube_setup(size_t dim, pf_shape **shape, pf_shape_desc *d, pf_search_params *p)
+{
+    assert_int_equal(pf_shape_cube(dim, shape), PF_OK);
+    pf_shape_describe(*shape, d);
+    if (p)
+        pf_search_params_default(p);
+}
+
 /* A cube's corners under a random affine map (2D) or camera (3D), some missing, with noise,
  * candidates of higher confidence than the clutter around them (mostly), shuffled. Returns
  * the count; truth[k] is the model point of candidate k, -1 for clutter. */
@@ -85,11 +95,9 @@ static bool same_assignment(const pf_detection *a, const pf_detection *b, size_t
 static void compare(size_t dim, int instances, size_t max_n, bool typed)
 {
     pf_shape *shape;
-    assert_int_equal(pf_shape_cube(dim, &shape), PF_OK);
     pf_shape_desc d;
-    pf_shape_describe(shape, &d);
     pf_search_params p;
-    pf_search_params_default(&p);
+    cube_setup(dim, &shape, &d, &p);
     int ties = 0, found = 0, truth_found = 0;
     for (int t = 0; t < instances; t++) {
         size_t n = 4 + (size_t)(urand() * (double)(max_n - 3)); /* 4..max_n */
@@ -218,9 +226,8 @@ static void test_scale_range_and_accept(void **state)
     (void)state;
     for (size_t dim = 2; dim <= 3; dim++) {
         pf_shape *shape;
-        assert_int_equal(pf_shape_cube(dim, &shape), PF_OK);
         pf_shape_desc d;
-        pf_shape_describe(shape, &d);
+        cube_setup(dim, &shape, &d, NULL);
         int changed = 0, instances = dim == 2 ? 200 : 80;
         for (int t = 0; t < instances; t++) {
             size_t n = 5 + (size_t)(urand() * (dim == 2 ? 4 : 3));
@@ -335,9 +342,8 @@ static void test_accept_near(void **state)
     (void)state;
     for (size_t dim = 2; dim <= 3; dim++) {
         pf_shape *shape;
-        assert_int_equal(pf_shape_cube(dim, &shape), PF_OK);
         pf_shape_desc d;
-        pf_shape_describe(shape, &d);
+        cube_setup(dim, &shape, &d, NULL);
         int changed = 0, refused = 0, instances = dim == 2 ? 120 : 60;
         double fits_near = 0, fits_plain = 0;
         for (int t = 0; t < instances; t++) {
@@ -387,9 +393,8 @@ static void test_seed_candidates(void **state)
     (void)state;
     for (size_t dim = 2; dim <= 3; dim++) {
         pf_shape *shape;
-        assert_int_equal(pf_shape_cube(dim, &shape), PF_OK);
         pf_shape_desc d;
-        pf_shape_describe(shape, &d);
+        cube_setup(dim, &shape, &d, NULL);
         int changed = 0, widened = 0, instances = dim == 2 ? 150 : 60;
         for (int t = 0; t < instances; t++) {
             size_t n = 6 + (size_t)(urand() * (dim == 2 ? 4 : 3));
@@ -433,11 +438,9 @@ static void test_invariance(void **state)
     (void)state;
     for (size_t dim = 2; dim <= 3; dim++) {
         pf_shape *shape;
-        assert_int_equal(pf_shape_cube(dim, &shape), PF_OK);
         pf_shape_desc d;
-        pf_shape_describe(shape, &d);
         pf_search_params p;
-        pf_search_params_default(&p);
+        cube_setup(dim, &shape, &d, &p);
         int ties = 0;
         clutter_mean = -0.5;
         for (int t = 0; t < 50; t++) {
@@ -484,11 +487,9 @@ static void test_two_objects(void **state)
 {
     (void)state;
     pf_shape *shape;
-    assert_int_equal(pf_shape_cube(2, &shape), PF_OK);
     pf_shape_desc d;
-    pf_shape_describe(shape, &d);
     pf_search_params p;
-    pf_search_params_default(&p);
+    cube_setup(2, &shape, &d, &p);
     p.threshold = 20;
     for (int t = 0; t < 20; t++) {
         pf_candidate c[9];
@@ -532,11 +533,9 @@ static void test_work_limit(void **state)
 {
     (void)state;
     pf_shape *shape;
-    assert_int_equal(pf_shape_cube(3, &shape), PF_OK);
     pf_shape_desc d;
-    pf_shape_describe(shape, &d);
     pf_search_params p;
-    pf_search_params_default(&p);
+    cube_setup(3, &shape, &d, &p);
     pf_candidate c[30];
     int truth[30];
     for (int t = 0; t < 6; t++) {
@@ -582,11 +581,9 @@ static void test_deterministic(void **state)
 {
     (void)state;
     pf_shape *shape;
-    assert_int_equal(pf_shape_cube(2, &shape), PF_OK);
     pf_shape_desc d;
-    pf_shape_describe(shape, &d);
     pf_search_params p;
-    pf_search_params_default(&p);
+    cube_setup(2, &shape, &d, &p);
     pf_candidate c[30];
     int truth[30];
     instance(&d, 30, 1, 0.02, c, truth, false);
