@@ -169,16 +169,29 @@ wasm-check:
 # The core and wasm/glue.c as one modular script + .wasm pair; wasm/partfit.js (the JS API)
 # is appended to Emscripten's output. (wasm-check holds the core to -Werror.)
 WASM_OUT := $(BUILD)/wasm/partfit.js
+WASM_MT_OUT := $(BUILD)/wasm/partfit-mt.js
 WASM_EXPORTS := _malloc,_free,_pf_version,_pf_status_str,_pf_detector_load_buffer,_pf_detector_free,_pf_detections_free
+# The threaded build's pool: workers made at load, each a detection thread besides the caller's.
+WASM_POOL ?= 3
+WASM_FLAGS = -std=c11 -O3 -msimd128 -ffp-contract=off -fno-math-errno $(WARNINGS) -Iinclude -Isrc \
+  -sMODULARIZE=1 -sEXPORT_NAME=createPartfitModule -sALLOW_MEMORY_GROWTH=1 \
+  -sENVIRONMENT=web,worker,node -sEXPORTED_FUNCTIONS=$(WASM_EXPORTS) \
+  -sEXPORTED_RUNTIME_METHODS=UTF8ToString --extern-post-js wasm/partfit.js
 
-wasm: $(WASM_OUT)
+wasm: $(WASM_OUT) $(WASM_MT_OUT)
 
 $(WASM_OUT): $(CORE_SRC) $(wildcard wasm/*.c) wasm/partfit.js $(HEADERS)
 	@mkdir -p $(dir $@)
-	$(EMCC) -std=c11 -O3 -msimd128 -ffp-contract=off -fno-math-errno $(WARNINGS) -Iinclude -Isrc \
-	  $(CORE_SRC) $(wildcard wasm/*.c) -sMODULARIZE=1 -sEXPORT_NAME=createPartfitModule \
-	  -sALLOW_MEMORY_GROWTH=1 -sENVIRONMENT=web,worker,node -sEXPORTED_FUNCTIONS=$(WASM_EXPORTS) \
-	  -sEXPORTED_RUNTIME_METHODS=UTF8ToString --extern-post-js wasm/partfit.js -o $@
+	$(EMCC) $(WASM_FLAGS) $(CORE_SRC) $(wildcard wasm/*.c) -o $@
+
+# The same with WebAssembly threads (partfit-mt.js, .wasm and .worker.js): the pyramid's levels
+# on the pool's workers. It needs shared memory: Node, or a page served cross-origin isolated
+# (make serve is); the page falls back to partfit.js elsewhere. Memory growth with threads
+# slows JS's reads of the heap a little (Emscripten's warning), not the core.
+$(WASM_MT_OUT): $(CORE_SRC) $(wildcard wasm/*.c) wasm/partfit.js $(HEADERS)
+	@mkdir -p $(dir $@)
+	$(EMCC) $(WASM_FLAGS) -pthread -sPTHREAD_POOL_SIZE=$(WASM_POOL) -DPFW_THREAD_POOL=$(WASM_POOL) \
+	  -Wno-pthreads-mem-growth $(CORE_SRC) $(wildcard wasm/*.c) -o $@
 
 # The demo page in $(BUILD)/web: web/'s page, the module, the detector and example pictures
 # (synthetic scenes, and OpenCV's blox.jpg when opencv-doc is installed). make serve serves it.
@@ -189,9 +202,10 @@ PORT      ?= 8080
 
 web: $(WEB_DIR)/index.html
 
-$(WEB_DIR)/index.html: $(wildcard web/*) $(WASM_OUT) $(TOOL) $(wildcard $(WEB_MODEL))
+$(WEB_DIR)/index.html: $(wildcard web/*) $(WASM_OUT) $(WASM_MT_OUT) $(TOOL) $(wildcard $(WEB_MODEL))
 	@mkdir -p $(WEB_DIR)/examples
 	cp web/style.css web/app.js web/worker.js $(WASM_OUT) $(BUILD)/wasm/partfit.wasm $(WEB_DIR)/
+	cp $(WASM_MT_OUT) $(BUILD)/wasm/partfit-mt.wasm $(BUILD)/wasm/partfit-mt.worker.js $(WEB_DIR)/
 	$(TOOL) synth --n 3 --seed $(DEMO_SEED) --out $(WEB_DIR)/examples > /dev/null
 	if [ -f $(WEB_MODEL) ]; then cp $(WEB_MODEL) $(WEB_DIR)/cube.pfd; fi
 	if [ -f $(BLOX_JPG) ]; then cp $(BLOX_JPG) $(WEB_DIR)/examples/; \

@@ -27,6 +27,18 @@ EXPORT char *pfw_detector_json(const pf_detector *detector);
 EXPORT int pfw_synth(double seed, size_t width, size_t height, unsigned effects, uint8_t *pixels,
                      char **truth_json);
 EXPORT size_t pfw_heap_in_use(void);
+EXPORT size_t pfw_max_threads(void);
+
+/* Threads a detection may use: the threaded build's pool of workers and the caller's thread.
+ * A thread beyond the pool would need a new worker, which starts only once the caller's thread
+ * returns to its event loop - never, while it waits for the levels: more are not asked for. */
+#ifdef PFW_THREAD_POOL
+#define MAX_THREADS (PFW_THREAD_POOL + 1)
+#else
+#define MAX_THREADS 1
+#endif
+
+EXPORT size_t pfw_max_threads(void) { return MAX_THREADS; }
 
 /* ---- a growing text buffer -------------------------------------------------------------- */
 
@@ -113,7 +125,7 @@ static char *finish(text_buf *b)
     X(min_size) X(max_size) X(level_ratio) X(max_candidates) X(candidate_threshold)           \
     X(min_distance) X(max_missing) X(threshold) X(confidence_weight) X(max_objects) X(step)      \
     X(cascade) X(exact) X(keep_heatmap) X(min_rigidity) X(min_edge_support) X(extra_candidates) \
-    X(refine_radius) X(search_rigidity) X(seed_members) X(max_search_fits)
+    X(refine_radius) X(search_rigidity) X(seed_members) X(max_search_fits) X(threads)
 
 #define OPTION_NAME(name) #name ","
 #define OPTION_INDEX(name) OPT_##name,
@@ -174,6 +186,9 @@ EXPORT int pfw_detect(const pf_detector *detector, const uint8_t *rgba, size_t w
     set_double(&o.search_rigidity, opts[OPT_search_rigidity]);
     set_count(&o.seed_members, opts[OPT_seed_members], SIZE_MAX);
     set_double(&o.max_search_fits, opts[OPT_max_search_fits]);
+    set_count(&o.threads, opts[OPT_threads], 0);
+    if (o.threads > MAX_THREADS && o.threads <= 64)
+        o.threads = MAX_THREADS; /* the same result on fewer threads */
     size_t stride = width * 4;
     if (width != 0 && stride / 4 != width)
         return PF_ERR_SIZE;

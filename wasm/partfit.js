@@ -36,7 +36,7 @@
     exact: 'exact', heatmap: 'keep_heatmap', minRigidity: 'min_rigidity',
     minEdgeSupport: 'min_edge_support', extraCandidates: 'extra_candidates',
     refineRadius: 'refine_radius', searchRigidity: 'search_rigidity', seedMembers: 'seed_members',
-    maxSearchFits: 'max_search_fits',
+    maxSearchFits: 'max_search_fits', threads: 'threads',
   };
 
   // Synthetic scene effects, as in the header's PF_SYNTH_* bits.
@@ -166,6 +166,10 @@
     return {
       PartfitError,
       version: M.UTF8ToString(M._pf_version()),
+      // Threads a detection can use ({threads: n}): 1, or with partfit-mt.js (WebAssembly
+      // threads: a page served cross-origin isolated, or Node) its pool of workers and the
+      // caller's. More asked for run on these, with the same result.
+      maxThreads: M._pfw_max_threads() >>> 0,
       statusText,
 
       loadDetector(bundle) {
@@ -208,6 +212,12 @@
         });
       },
 
+      // Ends the threaded module's workers (Node keeps a process alive while they are there);
+      // the module is not to be used after. Nothing to do for the single-threaded one.
+      terminate() {
+        if (M.PThread) M.PThread.terminateAllThreads();
+      },
+
       // Bytes of the module's memory, and of malloc's blocks in use (flat across detections).
       memoryBytes: () => M.HEAPU8.length,
       heapInUse: () => M._pfw_heap_in_use() >>> 0,
@@ -219,14 +229,19 @@
   /*
    * Loads the module. options: wasmBinary (the .wasm's bytes), or locateFile (Emscripten's:
    * name -> URL); in Node the .wasm beside this script is read (Node's fetch cannot read paths).
+   * The threaded build's workers load this script again: where it cannot tell its own URL (in a
+   * worker that imported it), give it as mainScriptUrlOrBlob.
    */
   async function createPartfit(options = {}) {
     const moduleArgs = {};
     if (options.wasmBinary) moduleArgs.wasmBinary = toBytes(options.wasmBinary);
     else if (isNode) {
-      moduleArgs.wasmBinary = require('fs').readFileSync(require('path').join(__dirname, 'partfit.wasm'));
+      const path = require('path');
+      moduleArgs.wasmBinary = require('fs').readFileSync(
+        path.join(__dirname, `${path.basename(__filename, '.js')}.wasm`));
     }
     if (options.locateFile) moduleArgs.locateFile = options.locateFile;
+    if (options.mainScriptUrlOrBlob) moduleArgs.mainScriptUrlOrBlob = options.mainScriptUrlOrBlob;
     return wrap(await createPartfitModule(moduleArgs));
   }
 

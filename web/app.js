@@ -28,7 +28,7 @@
   const canvas = $('view');
   const ctx = canvas.getContext('2d');
   const controls = {
-    threshold: $('threshold'), k: $('k'), missing: $('missing'),
+    threshold: $('threshold'), k: $('k'), missing: $('missing'), threads: $('threads'),
     showHeat: $('show-heat'), opacity: $('opacity'), showCand: $('show-cand'), showTruth: $('show-truth'),
   };
 
@@ -82,10 +82,13 @@
     }
     $('version').textContent = msg.version;
     state.info = msg.detector;
+    state.threads = msg.threads;
     if (msg.detector) {
       const m = msg.detector.models[0];
-      setStatus(`Ready · WebAssembly · detector “${m.name}” (${m.points} corners, ${m.dim}D model)`, 'ok');
+      const threads = msg.threads > 1 ? `${msg.threads} threads` : 'one thread';
+      setStatus(`Ready · WebAssembly, ${threads} · detector “${m.name}” (${m.points} corners, ${m.dim}D model)`, 'ok');
       controls.missing.max = String(Math.max(0, m.points - m.dim - 1));
+      controls.threads.max = String(msg.threads || 1);
       resetControls();
     } else {
       setStatus(`No detector: ${msg.detectorError}. Random scenes still work.`, 'warn');
@@ -106,6 +109,7 @@
     controls.threshold.value = state.info ? String(state.info.threshold) : '0';
     controls.k.value = String(PAGE_K);
     controls.missing.value = controls.missing.max;
+    controls.threads.value = controls.threads.max;
     showValues();
   }
 
@@ -113,6 +117,7 @@
     $('threshold-out').textContent = Number(controls.threshold.value).toFixed(1);
     $('k-out').textContent = controls.k.value;
     $('missing-out').textContent = controls.missing.value;
+    $('threads-out').textContent = controls.threads.value;
     $('opacity-out').textContent = `${Math.round(controls.opacity.value * 100)}%`;
   }
 
@@ -121,11 +126,12 @@
       threshold: Number(controls.threshold.value),
       maxCandidates: Number(controls.k.value),
       maxMissing: Number(controls.missing.value),
+      threads: Number(controls.threads.value),
       heatmap: true,
     };
   }
 
-  for (const el of [controls.threshold, controls.k, controls.missing]) {
+  for (const el of [controls.threshold, controls.k, controls.missing, controls.threads]) {
     el.addEventListener('input', showValues);
     el.addEventListener('change', () => { if (!state.webcam) detectSource(); });
   }
@@ -280,7 +286,7 @@
     }
     draw();
     listObjects(result);
-    showTimings(result.timings);
+    showTimings(result.timings, result.threads || 1);
     const n = result.objects.length;
     $('caption').innerHTML = '';
     const strong = document.createElement('strong');
@@ -412,7 +418,7 @@
     }
   }
 
-  function showTimings(t) {
+  function showTimings(t, threads) {
     const stages = [['intensity', 'intensity'], ['features', 'features'], ['SVM', 'svm'],
       ['candidates', 'candidates'], ['search', 'search']];
     const box = $('timings');
@@ -436,7 +442,8 @@
     row('total', t.total, 1, 'total');
     const note = document.createElement('p');
     note.className = 'note';
-    note.textContent = `In the worker: ${t.worker.toFixed(0)} ms; round trip from the page ` +
+    const on = threads > 1 ? ` on ${threads} threads (the stages add up each level's time)` : '';
+    note.textContent = `In the worker: ${t.worker.toFixed(0)} ms${on}; round trip from the page ` +
       `${(t.roundTrip || t.worker).toFixed(0)} ms${state.webcam && state.webcam.fps ? ` · webcam ${state.webcam.fps.toFixed(1)} frames/s` : ''}.`;
     box.append(note);
   }

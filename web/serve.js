@@ -16,7 +16,8 @@ const TYPES = {
   '.pfd': 'text/plain; charset=utf-8', '.ico': 'image/x-icon',
 };
 
-function serve(root, port, host = '127.0.0.1') {
+// isolated: send the cross-origin isolation headers (the default; the tests also try without).
+function serve(root, port, host = '127.0.0.1', {isolated = true} = {}) {
   root = path.resolve(root);
   const server = http.createServer((req, res) => {
     let rel;
@@ -41,6 +42,10 @@ function serve(root, port, host = '127.0.0.1') {
       res.writeHead(200, {
         'Content-Type': TYPES[path.extname(file).toLowerCase()] || 'application/octet-stream',
         'Cache-Control': 'no-cache',
+        // Cross-origin isolation, so that the page may share memory with its workers: the
+        // threaded module (partfit-mt.js) runs only then. Every resource here is same-origin.
+        ...(isolated ? {'Cross-Origin-Opener-Policy': 'same-origin',
+          'Cross-Origin-Embedder-Policy': 'require-corp'} : {}),
       });
       res.end(req.method === 'HEAD' ? undefined : body);
     });

@@ -8,10 +8,14 @@
  */
 /* global createPartfit */
 'use strict';
-importScripts('partfit.js');
+// The threaded module where memory can be shared (the page is cross-origin isolated, as make
+// serve serves it), else the single-threaded one: the same detections either way.
+const THREADED = self.crossOriginIsolated === true && typeof SharedArrayBuffer === 'function';
+const SCRIPT = THREADED ? 'partfit-mt.js' : 'partfit.js';
+importScripts(SCRIPT);
 
 const ready = (async () => {
-  const pf = await createPartfit();
+  const pf = await createPartfit(THREADED ? {mainScriptUrlOrBlob: SCRIPT} : {});
   let detector = null, detectorError = null;
   try {
     const res = await fetch('cube.pfd');
@@ -20,7 +24,8 @@ const ready = (async () => {
   } catch (err) {
     detectorError = err.message;
   }
-  postMessage({type: 'ready', version: pf.version, detector: detector && detector.info, detectorError});
+  postMessage({type: 'ready', version: pf.version, threads: pf.maxThreads, detector: detector && detector.info,
+    detectorError});
   return {pf, detector};
 })();
 ready.catch((err) => postMessage({type: 'ready', fatal: String(err && err.message || err)}));
@@ -32,7 +37,9 @@ onmessage = async (ev) => {
     if (msg.type === 'detect') {
       if (!detector) throw new Error('no detector loaded');
       const t0 = performance.now();
-      const result = detector.detect(msg.image, msg.opts);
+      // Every thread the module has unless the page says otherwise: the same result, sooner.
+      const result = detector.detect(msg.image, {threads: pf.maxThreads, ...msg.opts});
+      result.threads = Math.min(msg.opts && msg.opts.threads || pf.maxThreads, pf.maxThreads);
       result.timings.worker = performance.now() - t0;
       const transfer = result.heatmap ? [result.heatmap.rgba.buffer, result.heatmap.values.buffer] : [];
       postMessage({id: msg.id, result}, transfer);

@@ -3,7 +3,8 @@
  * example scene detected natively (partfit detect), by the module under Node and in the page's
  * worker in headless Chromium, in one run and with the page's options (K = BENCH_K, default
  * 12, else the defaults); and frames per second of 320x240 frames through the page's webcam
- * path (grab, worker, draw).
+ * path (grab, worker, draw). Each on one thread, then on threads (the threaded module, which the
+ * page runs when served cross-origin isolated; wasm.browser_qvga_fps is the page's default).
  *   node tests/web/bench.js BUILD_DIR      (BUILD_DIR/web built; BENCH_RUNS, BENCH_FRAMES)
  */
 'use strict';
@@ -29,37 +30,59 @@ async function main() {
     console.error(`bench: no detector in ${web} (models/cube.pfd), WebAssembly figures skipped`);
     return;
   }
-  // Natively: pf_detect's own total, once a run, all in one process.
-  const native = execFileSync(path.join(build, 'partfit'), ['detect', '--model', model, '--json', '--quiet',
-    '-K', String(K), ...Array(runs).fill(image)], {encoding: 'utf8'}).trim().split('\n')
+  // Natively: pf_detect's own total, once a run, all in one process; one thread, then two.
+  const nativeRuns = (extra) => execFileSync(path.join(build, 'partfit'), ['detect', '--model', model, '--json',
+    '--quiet', '-K', String(K), ...extra, ...Array(runs).fill(image)], {encoding: 'utf8'}).trim().split('\n')
     .map((l) => JSON.parse(l).timing_ms.total);
+  const native = nativeRuns([]), native2 = nativeRuns(['--threads', '2']);
 
-  // Node: the whole JS call (copy in, detection, results out), after one warm-up call.
-  const {createPartfit} = require(path.join(build, 'wasm', 'partfit.js'));
-  const pf = await createPartfit();
-  const det = pf.loadDetector(fs.readFileSync(model));
+  // Node: the whole JS call (copy in, detection, results out), after one warm-up call; the
+  // single-threaded module, then the threaded one on all its threads.
   const pixels = readPng(image);
-  det.detect(pixels, {maxCandidates: K});
-  const node = [];
-  for (let i = 0; i < runs; i++) {
-    const t0 = performance.now();
-    det.detect(pixels, {maxCandidates: K});
-    node.push(performance.now() - t0);
+  async function nodeRuns(script, opts) {
+    const {createPartfit} = require(path.join(build, 'wasm', script));
+    const pf = await createPartfit();
+    const det = pf.loadDetector(fs.readFileSync(model));
+    det.detect(pixels, {maxCandidates: K, ...opts});
+    const ms = [];
+    for (let i = 0; i < runs; i++) {
+      const t0 = performance.now();
+      det.detect(pixels, {maxCandidates: K, ...opts});
+      ms.push(performance.now() - t0);
+    }
+    det.free();
+    const threads = pf.maxThreads;
+    pf.terminate(); // the threaded module's workers would keep Node running
+    return {ms, threads};
   }
-  det.free();
+  const node = (await nodeRuns('partfit.js', {})).ms;
+  const nodeMt = await nodeRuns('partfit-mt.js', {threads: 64});
 
-  // Chromium: the same picture in the page's worker, then QVGA frames through the webcam path.
+  // Chromium: the same picture in the page's worker, then QVGA frames through the webcam path;
+  // with the page's threads control at 1, then at its default (every thread the module has).
   const demo = await openDemo(web);
-  let browser, fps;
+  let browser, browserMt, fps, fpsMt, pageThreads;
   try {
+    const setThreads = (n) => demo.page.evaluate((v) => {
+      const el = document.getElementById('threads');
+      el.value = v === 'max' ? el.max : String(v);
+      return Number(el.value);
+    }, n);
     await demo.page.evaluate((k) => { document.getElementById('k').value = String(k); }, K);
     await demo.page.evaluate(() => window.partfitDemo.loadUrl('examples/scene_00000.png', 'bench'));
-    const inPage = [];
-    for (let i = 0; i < runs; i++) {
-      inPage.push(await demo.page.evaluate(async () => (await window.partfitDemo.detectSource()).timings.worker));
-    }
-    browser = median(inPage);
+    const inPage = async () => {
+      const ms = [];
+      for (let i = 0; i < runs; i++) {
+        ms.push(await demo.page.evaluate(async () => (await window.partfitDemo.detectSource()).timings.worker));
+      }
+      return median(ms);
+    };
+    await setThreads(1);
+    browser = await inPage();
     fps = await demo.page.evaluate((n) => window.partfitDemo.benchmark(n, 320, 240), frames);
+    pageThreads = await setThreads('max');
+    browserMt = await inPage();
+    fpsMt = await demo.page.evaluate((n) => window.partfitDemo.benchmark(n, 320, 240), frames);
   } finally {
     await demo.close();
   }
@@ -70,8 +93,18 @@ async function main() {
   line('wasm.slowdown_vs_native', nodeMs / nativeMs);
   line('wasm.chromium_slowdown_vs_native', browser / nativeMs);
   line('wasm.browser_qvga_ms', fps.meanMs);
-  line('wasm.browser_qvga_fps', fps.fps);
+  line('wasm.browser_qvga_fps_1thread', fps.fps);
+  // Threads: the page's default. Native on two threads beside them (the machine's cores).
+  line('wasm.native_2threads_ms', median(native2));
+  line('wasm.node_threads', nodeMt.threads);
+  line('wasm.node_threads_ms', median(nodeMt.ms));
+  line('wasm.chromium_threads', pageThreads);
+  line('wasm.chromium_threads_ms', browserMt);
+  line('wasm.chromium_threads_speedup', browser / browserMt);
+  line('wasm.browser_qvga_threads_ms', fpsMt.meanMs);
+  line('wasm.browser_qvga_fps', fpsMt.fps);
   line('wasm.module_kb', fs.statSync(path.join(build, 'wasm', 'partfit.wasm')).size / 1024);
+  line('wasm.module_mt_kb', fs.statSync(path.join(build, 'wasm', 'partfit-mt.wasm')).size / 1024);
 }
 
 main().catch((err) => {

@@ -20,7 +20,9 @@ function chromiumPath() {
   return null;
 }
 
-async function openDemo(webDir, {timeout = 120000} = {}) {
+// isolated: served cross-origin isolated, as make serve does (the threaded module); false: as a
+// plain static server would (the single-threaded one).
+async function openDemo(webDir, {timeout = 120000, isolated = true} = {}) {
   let chromium;
   try {
     ({chromium} = require('playwright-core'));
@@ -29,7 +31,7 @@ async function openDemo(webDir, {timeout = 120000} = {}) {
   }
   const exe = chromiumPath();
   if (!exe) throw new Error('no Chromium at /usr/bin/chromium (make deps installs it)');
-  const server = await serve(webDir, 0);
+  const server = await serve(webDir, 0, '127.0.0.1', {isolated});
   const url = `http://127.0.0.1:${server.address().port}/`;
   const profile = fs.mkdtempSync(path.join(os.tmpdir(), 'partfit-chromium-'));
   let browser;

@@ -57,7 +57,9 @@ test('the demo page detects, draws and reads files', {skip: !HAS_MODEL && `no de
   const demo = await openDemo(WEB);
   const {page, errors} = demo;
   try {
-    assert.match(await page.textContent('#status'), /Ready/);
+    // Served cross-origin isolated (as make serve does): the threaded module, its threads.
+    assert.match(await page.textContent('#status'), /Ready · WebAssembly, [2-9] threads/);
+    assert.ok(await page.evaluate(() => window.crossOriginIsolated));
 
     // An example, while a timer on the page keeps ticking: the detection runs in the worker.
     await page.evaluate(() => {
@@ -107,6 +109,31 @@ test('the demo page detects, draws and reads files', {skip: !HAS_MODEL && `no de
     assert.deepEqual(errors, [], 'errors on the page');
     console.log(`${first.objects.length} cubes in the first example; the page's timer never waited ` +
       `more than ${maxGap.toFixed(0)} ms; screenshot ${path.relative(ROOT, path.join(BUILD, 'web-test.png'))}`);
+  } finally {
+    await demo.close();
+  }
+});
+
+// As a plain static server serves it (no cross-origin isolation, no shared memory): the
+// single-threaded module, and the same cube as with threads.
+test('without isolation the page runs one thread and finds the same', {skip: !HAS_MODEL && `no detector in ${WEB}`}, async () => {
+  const threaded = await openDemo(WEB);
+  let withThreads;
+  try {
+    withThreads = await detectionAfter(threaded.page, () => threaded.page.click('.examples button:first-child'));
+  } finally {
+    await threaded.close();
+  }
+  const demo = await openDemo(WEB, {isolated: false});
+  try {
+    const {page, errors} = demo;
+    assert.equal(await page.evaluate(() => window.crossOriginIsolated), false);
+    assert.match(await page.textContent('#status'), /Ready · WebAssembly, one thread/);
+    const alone = await detectionAfter(page, () => page.click('.examples button:first-child'));
+    assert.deepEqual(alone.objects.map((o) => [o.score, o.points]),
+      withThreads.objects.map((o) => [o.score, o.points]));
+    assert.ok(alone.objects.length >= 1);
+    assert.deepEqual(errors, [], 'errors on the page');
   } finally {
     await demo.close();
   }

@@ -47,11 +47,12 @@ function renderScenes() {
 let pfPromise;
 const partfit = () => (pfPromise ||= createPartfit());
 
-function statusOf(fn) {
+// The status of the PartfitError fn throws (of the module whose class is given).
+function statusOf(fn, errorClass = PartfitError) {
   try {
     fn();
   } catch (err) {
-    assert.ok(err instanceof PartfitError, `expected a PartfitError, got ${err}`);
+    assert.ok(err instanceof errorClass, `expected a PartfitError, got ${err}`);
     assert.match(err.message, /\S/);
     return err.status;
   }
@@ -95,6 +96,52 @@ test('detections match the native library on the example scenes', {skip: !fs.exi
   }
   assert.ok(objects > 0, 'the example scenes should hold some cubes');
   console.log(`${objects} objects in ${scenes} scenes as natively; largest point difference ${worst.toFixed(3)} px`);
+});
+
+// The threaded build (partfit-mt.js, WebAssembly threads: Node, or a page served cross-origin
+// isolated) gives what the single-threaded one gives, on any number of threads.
+test('the threaded module detects the same on any number of threads', {skip: !fs.existsSync(MODEL) && `no ${MODEL}`}, async () => {
+  const threaded = require(path.join(BUILD, 'wasm/partfit-mt.js'));
+  const createThreaded = threaded.createPartfit;
+  const mt = await createThreaded();
+  const st = await partfit();
+  assert.equal(st.maxThreads, 1);
+  assert.ok(mt.maxThreads >= 2, `the threaded module has ${mt.maxThreads} threads`);
+  const bytes = fs.readFileSync(MODEL);
+  const dm = mt.loadDetector(bytes), ds = st.loadDetector(bytes);
+  const same = (r) => ({objects: r.objects, candidates: r.candidates});
+  let objects = 0;
+  try {
+    // The demo's scene (partfit synth --seed 23) and two more, with the page's K.
+    for (const seed of [23 * 2 ** 32, 5 * 2 ** 32, 700]) {
+      const scene = st.synth({seed, width: 640, height: 480});
+      const alone = ds.detect(scene, {maxCandidates: 12});
+      for (const threads of [1, 2, mt.maxThreads, 64]) {
+        assert.deepEqual(same(dm.detect(scene, {maxCandidates: 12, threads})), same(alone), `seed ${seed}, ${threads} threads`);
+      }
+      // More threads asked of the single-threaded module: the same too.
+      assert.deepEqual(same(ds.detect(scene, {maxCandidates: 12, threads: 4})), same(alone));
+      objects += alone.objects.length;
+    }
+    assert.ok(objects > 0, 'the scenes should hold some cubes');
+    const small = st.synth({seed: 5, width: 160, height: 120});
+    for (const threads of [0, 65, 1.5, -1]) {
+      assert.equal(statusOf(() => dm.detect(small, {threads}), threaded.PartfitError), 2, `threads ${threads}`); // PF_ERR_ARG
+    }
+    // Memory stays flat on threads as well.
+    const opts = {heatmap: true, maxCandidates: 8, maxMissing: 1, minSize: 0.45, threads: mt.maxThreads};
+    dm.detect(small, opts);
+    const inUse = mt.heapInUse();
+    for (let i = 0; i < 20; i++) {
+      dm.detect(small, opts);
+      assert.equal(mt.heapInUse(), inUse, `malloc'd bytes after threaded detection ${i + 1}`);
+    }
+  } finally {
+    dm.free();
+    ds.free();
+    mt.terminate(); // else its workers keep the test's process alive
+  }
+  console.log(`${objects} objects on 1 to ${mt.maxThreads} threads as on one`);
 });
 
 test('det.info gives the threshold detection uses by default', {skip: !fs.existsSync(MODEL) && `no ${MODEL}`}, async () => {
