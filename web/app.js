@@ -82,7 +82,6 @@
     }
     $('version').textContent = msg.version;
     state.info = msg.detector;
-    state.threads = msg.threads;
     if (msg.detector) {
       const m = msg.detector.models[0];
       const threads = msg.threads > 1 ? `${msg.threads} threads` : 'one thread';
