@@ -176,7 +176,7 @@ WASM_POOL ?= 3
 WASM_FLAGS = -std=c11 -O3 -msimd128 -ffp-contract=off -fno-math-errno $(WARNINGS) -Iinclude -Isrc \
   -sMODULARIZE=1 -sEXPORT_NAME=createPartfitModule -sALLOW_MEMORY_GROWTH=1 \
   -sENVIRONMENT=web,worker,node -sEXPORTED_FUNCTIONS=$(WASM_EXPORTS) \
-  -sEXPORTED_RUNTIME_METHODS=UTF8ToString --extern-post-js wasm/partfit.js
+  -sEXPORTED_RUNTIME_METHODS=UTF8ToString,wasmMemory --extern-post-js wasm/partfit.js
 
 wasm: $(WASM_OUT) $(WASM_MT_OUT)
 

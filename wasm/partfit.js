@@ -80,9 +80,12 @@
       }
     }
 
-    // Memory may grow during any call; HEAP views must be taken afterwards, every time.
-    const u8 = () => M.HEAPU8;
-    const u32 = () => M.HEAPU32;
+    // Memory may grow during any call - with threads, on another thread, which Emscripten's
+    // HEAP views hear of only later - so views are made afresh from the memory itself (the
+    // threaded build exports it; in the other, growth happens here and HEAPU8 follows it).
+    const buffer = () => (M.wasmMemory ? M.wasmMemory.buffer : M.HEAPU8.buffer);
+    const u8 = () => new Uint8Array(buffer());
+    const u32 = () => new Uint32Array(buffer());
 
     function takeString(ptr) {
       if (!ptr) throw new PartfitError(4, 'out of memory');
@@ -129,7 +132,7 @@
           }
           const pixels = alloc(width * height * 4);
           const outPtr = alloc(4);
-          M.HEAPF64.set(values, optsPtr / 8);
+          new Float64Array(buffer()).set(values, optsPtr / 8);
           u8().set(data.subarray(0, width * height * 4), pixels);
           check(M._pfw_detect(det, pixels, width, height, optsPtr, outPtr), 'detect');
           const res = u32()[outPtr / 4];
@@ -157,8 +160,8 @@
         const rgba = alloc(4 * n);
         check(M._pfw_heatmap_values(res, vals, n), 'heatmap');
         check(M._pfw_heatmap_rgba(res, range[0], range[1], rgba, 4 * n), 'heatmap');
-        r.heatmap.values = new Float32Array(M.HEAPF32.buffer, vals, n).slice();
-        r.heatmap.rgba = new Uint8ClampedArray(M.HEAPU8.buffer, rgba, 4 * n).slice();
+        r.heatmap.values = new Float32Array(buffer(), vals, n).slice();
+        r.heatmap.rgba = new Uint8ClampedArray(buffer(), rgba, 4 * n).slice();
       }
       return r;
     }
@@ -207,7 +210,7 @@
           const truthPtr = alloc(4);
           check(M._pfw_synth(seed, width, height, bits, pixels, truthPtr), 'synth');
           const truth = JSON.parse(takeString(u32()[truthPtr / 4]));
-          const data = new Uint8ClampedArray(M.HEAPU8.buffer, pixels, width * height * 4).slice();
+          const data = new Uint8ClampedArray(buffer(), pixels, width * height * 4).slice();
           return {width, height, data, ...truth};
         });
       },
@@ -219,7 +222,7 @@
       },
 
       // Bytes of the module's memory, and of malloc's blocks in use (flat across detections).
-      memoryBytes: () => M.HEAPU8.length,
+      memoryBytes: () => buffer().byteLength,
       heapInUse: () => M._pfw_heap_in_use() >>> 0,
 
       module: M,

@@ -144,6 +144,32 @@ test('the threaded module detects the same on any number of threads', {skip: !fs
   console.log(`${objects} objects on 1 to ${mt.maxThreads} threads as on one`);
 });
 
+// A fresh threaded module's first detection of a large picture grows its memory on the level
+// threads; what JS then reads of it (objects, heatmap) is what the single-threaded module gives.
+test('memory grown on threads is read whole', {skip: !fs.existsSync(MODEL) && `no ${MODEL}`}, async () => {
+  const threaded = require(path.join(BUILD, 'wasm/partfit-mt.js'));
+  const mt = await threaded.createPartfit();
+  const st = await partfit();
+  const bytes = fs.readFileSync(MODEL);
+  const dm = mt.loadDetector(bytes), ds = st.loadDetector(bytes);
+  try {
+    const scene = st.synth({seed: 31, width: 1280, height: 960});
+    const before = mt.memoryBytes();
+    const opts = {heatmap: true, maxCandidates: 8, threads: mt.maxThreads};
+    const got = dm.detect(scene, opts), want = ds.detect(scene, opts);
+    assert.ok(mt.memoryBytes() > before, 'the detection should have grown the memory');
+    assert.deepEqual(got.objects, want.objects);
+    assert.deepEqual(got.candidates, want.candidates);
+    assert.equal(got.heatmap.values.length, want.heatmap.values.length);
+    assert.deepEqual(got.heatmap.values, want.heatmap.values);
+    assert.deepEqual(got.heatmap.rgba, want.heatmap.rgba);
+  } finally {
+    dm.free();
+    ds.free();
+    mt.terminate();
+  }
+});
+
 test('det.info gives the threshold detection uses by default', {skip: !fs.existsSync(MODEL) && `no ${MODEL}`}, async () => {
   const pf = await partfit();
   const det = pf.loadDetector(fs.readFileSync(MODEL));
