@@ -6,6 +6,8 @@
 //   - the objective of the labelled corners, with the heatmap's margins there, against the
 //     detector's threshold: whether the shape model and the margins could report it at all,
 //     were every corner found exactly. And the same for the corners that were found.
+// And of the corners not found: how many the heatmap has a peak for within the tolerance, that
+// peak's rank among all the level's peaks and its margin, against the found corners' margins.
 // Cubes with at least 5 corners in view; the labels' order is taken as the model's up to its
 // relabelings (pf_cube_relabelings), the best of them.
 #include <algorithm>
@@ -28,8 +30,17 @@ struct Setup {
 
 struct Tally {
     int cubes = 0, visible = 0, found = 0, five_found = 0, labelled_pass = 0, found_pass = 0;
-    std::vector<double> labelled_F;
+    int visible_by_index[7] = {0}, found_by_index[7] = {0}, missed_with_peak = 0;
+    std::vector<double> labelled_F, found_margins, missed_peak_margin, missed_peak_rank;
 };
+
+static double median(std::vector<double> v)
+{
+    if (v.empty())
+        return NAN;
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
+}
 
 // The best objective over the model's relabelings of these points (observed: which count).
 static double objective(const pf_shape *shape, const double (*pts)[2], const unsigned char *observed,
@@ -93,6 +104,14 @@ static int cube(const Setup &s, const pf_image *gray, const double (*corners)[2]
     size_t nc = 0;
     if (pf_heatmap_candidates(heat, &cp, c.data(), s.k, &nc) != PF_OK)
         return 1;
+    // Every peak of the level, strongest first: where the corners not found rank.
+    std::vector<pf_candidate> peaks(heat->width * heat->height);
+    size_t n_peaks = 0;
+    pf_candidate_params all = cp;
+    all.max_candidates = peaks.size();
+    all.threshold = -INFINITY;
+    if (pf_heatmap_candidates(heat, &all, peaks.data(), peaks.size(), &n_peaks) != PF_OK)
+        return 1;
     double at[7][2], found_at[7][2], label_margin[7], found_margin[7];
     unsigned char found[7];
     int n_found = 0;
@@ -114,7 +133,19 @@ static int cube(const Setup &s, const pf_image *gray, const double (*corners)[2]
             }
         }
         found[j] = visible[j] && best >= 0;
+        t.visible_by_index[j] += visible[j] != 0;
+        t.found_by_index[j] += found[j];
+        if (visible[j] && !found[j]) {
+            for (size_t k = 0; k < n_peaks; k++)
+                if (std::hypot(peaks[k].x - at[j][0], peaks[k].y - at[j][1]) <= s.tolerance * s.desc.train_size) {
+                    t.missed_with_peak++;
+                    t.missed_peak_rank.push_back((double)k + 1);
+                    t.missed_peak_margin.push_back(peaks[k].confidence);
+                    break;
+                }
+        }
         if (found[j]) {
+            t.found_margins.push_back(c[best].confidence);
             taken[best] = true;
             found_at[j][0] = c[best].x;
             found_at[j][1] = c[best].y;
@@ -153,6 +184,15 @@ static void report(const char *set, const Tally &t)
     printf("levels.%s.cubes_passing_at_labelled_corners %.4f\n", set, t.labelled_pass / n);
     printf("levels.%s.median_objective_at_labelled_corners %.2f\n", set, f.empty() ? NAN : f[f.size() / 2]);
     printf("levels.%s.cubes_passing_at_found_corners %.4f\n", set, t.found_pass / n);
+    printf("levels.%s.corner_recall_by_index", set); // 0 the front vertex, 1 3 5 its edges' ends
+    for (int j = 0; j < 7; j++)
+        printf(" %.3f", t.visible_by_index[j] ? (double)t.found_by_index[j] / t.visible_by_index[j] : NAN);
+    printf("\n");
+    int missed = t.visible - t.found;
+    printf("levels.%s.missed_corners_with_a_peak %.4f\n", set, missed ? (double)t.missed_with_peak / missed : NAN);
+    printf("levels.%s.missed_corners_peak_median_rank %.0f\n", set, median(t.missed_peak_rank));
+    printf("levels.%s.missed_corners_peak_median_margin %.3f\n", set, median(t.missed_peak_margin));
+    printf("levels.%s.found_corners_median_margin %.3f\n", set, median(t.found_margins));
     fflush(stdout);
 }
 
