@@ -175,14 +175,12 @@ static int cube(const Setup &s, const pf_image *gray, const double (*corners)[2]
 
 static void report(const char *set, const Tally &t)
 {
-    std::vector<double> f = t.labelled_F;
-    std::sort(f.begin(), f.end());
     double n = t.cubes ? (double)t.cubes : 1;
     printf("levels.%s.cubes %d\n", set, t.cubes);
     printf("levels.%s.corner_recall %.4f\n", set, t.visible ? (double)t.found / t.visible : 0);
     printf("levels.%s.cubes_with_5_corners_found %.4f\n", set, t.five_found / n);
     printf("levels.%s.cubes_passing_at_labelled_corners %.4f\n", set, t.labelled_pass / n);
-    printf("levels.%s.median_objective_at_labelled_corners %.2f\n", set, f.empty() ? NAN : f[f.size() / 2]);
+    printf("levels.%s.median_objective_at_labelled_corners %.2f\n", set, median(t.labelled_F));
     printf("levels.%s.cubes_passing_at_found_corners %.4f\n", set, t.found_pass / n);
     printf("levels.%s.corner_recall_by_index", set); // 0 the front vertex, 1 3 5 its edges' ends
     for (int j = 0; j < 7; j++)
