@@ -2,7 +2,8 @@
 // measures the training size (as the detector's nearest level would), with the detector's
 // heatmap and candidates there. Two questions a cube must pass to be found:
 //   - its corners among the level's strongest candidates (the detector's max_candidates +
-//     extra_candidates, 30), within 6% of its size: the corner stage;
+//     extra_candidates, 30), within 6% of its size: the corner stage; and 4 of them among the
+//     max_candidates strongest (12), which alone may seed an object;
 //   - the objective of the labelled corners, with the heatmap's margins there, against the
 //     detector's threshold: whether the shape model and the margins could report it at all,
 //     were every corner found exactly. And the same for the corners that were found.
@@ -29,7 +30,7 @@ struct Setup {
 };
 
 struct Tally {
-    int cubes = 0, visible = 0, found = 0, five_found = 0, labelled_pass = 0, found_pass = 0;
+    int cubes = 0, visible = 0, found = 0, five_found = 0, four_seeds = 0, labelled_pass = 0, found_pass = 0;
     int visible_by_index[7] = {0}, found_by_index[7] = {0}, missed_with_peak = 0;
     std::vector<double> labelled_F, found_margins, missed_peak_margin, missed_peak_rank;
 };
@@ -114,7 +115,7 @@ static int cube(const Setup &s, const pf_image *gray, const double (*corners)[2]
         return 1;
     double at[7][2], found_at[7][2], label_margin[7], found_margin[7];
     unsigned char found[7];
-    int n_found = 0;
+    int n_found = 0, n_seeds = 0;
     std::vector<bool> taken(nc);
     for (int j = 0; j < 7; j++) {
         at[j][0] = (corners[j][0] + 0.5) * scale - 0.5;
@@ -133,6 +134,11 @@ static int cube(const Setup &s, const pf_image *gray, const double (*corners)[2]
             }
         }
         found[j] = visible[j] && best >= 0;
+        for (size_t k = 0; visible[j] && k < nc && k < s.opt.max_candidates; k++)
+            if (std::hypot(c[k].x - at[j][0], c[k].y - at[j][1]) <= s.tolerance * s.desc.train_size) {
+                n_seeds++;
+                break;
+            }
         t.visible_by_index[j] += visible[j] != 0;
         t.found_by_index[j] += found[j];
         if (visible[j] && !found[j]) {
@@ -165,6 +171,7 @@ static int cube(const Setup &s, const pf_image *gray, const double (*corners)[2]
     t.visible += n_visible;
     t.found += n_found;
     t.five_found += n_found >= 5;
+    t.four_seeds += n_seeds >= 4;
     t.labelled_pass += labelled >= s.threshold;
     t.found_pass += with_found >= s.threshold;
     t.labelled_F.push_back(labelled);
@@ -179,6 +186,7 @@ static void report(const char *set, const Tally &t)
     printf("levels.%s.cubes %d\n", set, t.cubes);
     printf("levels.%s.corner_recall %.4f\n", set, t.visible ? (double)t.found / t.visible : 0);
     printf("levels.%s.cubes_with_5_corners_found %.4f\n", set, t.five_found / n);
+    printf("levels.%s.cubes_with_4_corners_among_seeds %.4f\n", set, t.four_seeds / n);
     printf("levels.%s.cubes_passing_at_labelled_corners %.4f\n", set, t.labelled_pass / n);
     printf("levels.%s.median_objective_at_labelled_corners %.2f\n", set, median(t.labelled_F));
     printf("levels.%s.cubes_passing_at_found_corners %.4f\n", set, t.found_pass / n);
