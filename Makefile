@@ -281,7 +281,18 @@ bundle: $(TOOL)
 	$(TOOL) bundle --corner-svm models/corner.model --prefilter models/corner-prefilter.model \
 	  --prefilter-threshold -0.5 --threshold 12 --shape models/cube3d.shape --out models/cube.pfd
 
-.PHONY: corner-models bundle
+# The default bundle with a re-ranker of each level's 60 strongest peaks (README, "The
+# re-ranker"), trained on 150 rendered scenes (seeds 300000-300149, used nowhere else). About a
+# minute; the bundle is 36 MB, so it is built here, not shipped. make eval evaluates it too.
+RERANK_BUNDLE := $(MODEL_WORK)/cube-rerank.pfd
+reranker: $(TOOL)
+	@mkdir -p $(MODEL_WORK)
+	$(TOOL) train-reranker --model models/cube.pfd --synth 150 --out $(MODEL_WORK)/rerank.model
+	$(TOOL) bundle --corner-svm models/corner.model --prefilter models/corner-prefilter.model \
+	  --prefilter-threshold -0.5 --threshold 12 --shape models/cube3d.shape \
+	  --reranker $(MODEL_WORK)/rerank.model --rerank-offset 0.7 --out $(RERANK_BUNDLE)
+
+.PHONY: corner-models bundle reranker
 
 # ---- shape models --------------------------------------------------------------------------
 
@@ -307,6 +318,9 @@ eval: $(EVALS)
 	$(BUILD)/eval/eval_corners $(EVAL_REAL) | tee -a $(BUILD)/eval.txt
 	$(BUILD)/eval/eval_detect $(EVAL_REAL) | tee -a $(BUILD)/eval.txt
 	$(BUILD)/eval/eval_levels $(EVAL_REAL) | tee -a $(BUILD)/eval.txt
+	@if [ -f $(RERANK_BUNDLE) ]; then \
+	  $(BUILD)/eval/eval_detect --model $(RERANK_BUNDLE) --name rerank $(EVAL_REAL) | tee -a $(BUILD)/eval.txt; \
+	else echo "(no $(RERANK_BUNDLE): make reranker, then make eval, evaluates the re-ranker too)"; fi
 	@echo "(written to $(BUILD)/eval.txt)"
 
 # ---- fuzzing ------------------------------------------------------------------------------

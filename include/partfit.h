@@ -1018,7 +1018,8 @@ PF_API double pf_search_count(size_t m, size_t n, size_t max_missing);
  * What pf_detect() does: the image's intensity; a pyramid of levels, each scaled so that
  * objects of a size between min_size and max_size (fractions of the image's shorter side) come
  * out at about the training size (images are enlarged at most 4 times); on each level the corner heatmap (the prefilter cascade unless
- * options.cascade is 0) and its strongest candidates; the exact correspondence search of each
+ * options.cascade is 0) and its strongest candidates (re-ranked when the bundle has a
+ * re-ranker, below); the exact correspondence search of each
  * shape model over them, restricted to objects the level can hold: a map scale and an extent
  * near the training size, the front vertex's edges neither vanishing nor flat, and for cube
  * models a rigid camera (min_rigidity) and edges the level's gradient shows
@@ -1033,19 +1034,30 @@ PF_API double pf_search_count(size_t m, size_t n, size_t max_missing);
  *     prefilter_threshold <margin>
  *     threshold <objective>               the default detection threshold (optional: the
  *                                         search's default when absent)
+ *     rerank <pool> <context> <scale> <offset>   the re-ranker's parameters (with its section)
  *     section corner_svm <bytes>          then exactly that many bytes: a libsvm model
  *     section prefilter_svm <bytes>       likewise (optional: no cascade without it)
+ *     section rerank_svm <bytes>          likewise (optional: the re-ranker)
  *     section shape <bytes>               a partfit-shape file; one or more
  *     end
  *
  * Lines starting with '#' before the first section are comments. Loading checks that the corner
  * SVM is a two-class model with label 1 whose features fit the feature bank (PF_ERR_MISMATCH),
  * and everything else as the parts' own loaders do (PF_ERR_PARSE for a malformed bundle).
+ *
+ * The re-ranker: the corner SVM learns corners against random, edge and sticker points, but on
+ * a level the corners compete with the level's other peaks. So a bundle may hold a second SVM,
+ * trained on peaks (partfit train-reranker): it scores a level's rerank_pool strongest peaks
+ * by their descriptor on the level and on the level rerank_context times coarser (2 x dim
+ * features, the level's first), and the candidates are then the best by that score, with
+ * confidence rerank_scale x its decision value + rerank_offset (the scale of the corner SVM's
+ * margins, which the threshold is set for).
  */
 typedef struct pf_detector pf_detector;
 
 /* The parts of a bundle, for pf_detector_new(); models are copied. */
 #define PF_DETECTOR_MAX_SHAPES 4
+#define PF_DETECTOR_MAX_RERANK_POOL 1024
 typedef struct pf_detector_desc {
     pf_feature_params features;
     const pf_svm_model *corner_svm;
@@ -1053,11 +1065,22 @@ typedef struct pf_detector_desc {
     double prefilter_threshold;
     double train_size;              /* pixels */
     double threshold;               /* NAN: the search's default */
+    const pf_svm_model *reranker;   /* may be NULL; then the rerank_ fields are ignored */
+    size_t rerank_pool;             /* peaks re-ranked, 1..PF_DETECTOR_MAX_RERANK_POOL */
+    double rerank_context;          /* the coarser descriptor's scale ratio, 1.05..4 */
+    double rerank_scale, rerank_offset; /* confidence = scale x decision + offset; scale > 0 */
     size_t n_shapes;                /* 1..PF_DETECTOR_MAX_SHAPES */
     const pf_shape *shapes[PF_DETECTOR_MAX_SHAPES];
 } pf_detector_desc;
 
 PF_API enum pf_status pf_detector_new(const pf_detector_desc *desc, pf_detector **out);
+/* The re-ranker's features of n points of a level image (pf_intensity's, or resized from it):
+ * each point's descriptor at its nearest pixel of the level, then at the nearest pixel of the
+ * level resized context times smaller: out[i * 2 dim + j], out_len >= n * 2 dim floats. What
+ * the detector scores its peaks by, and what a re-ranker is trained on. */
+PF_API enum pf_status pf_rerank_features(const pf_features *bank, const pf_image *level,
+                                         double context, const pf_candidate *c, size_t n,
+                                         float *out, size_t out_len);
 PF_API enum pf_status pf_detector_load_file(const char *path, pf_detector **out);
 PF_API enum pf_status pf_detector_load_buffer(const void *data, size_t size, pf_detector **out);
 PF_API void pf_detector_free(pf_detector *detector);

@@ -39,6 +39,10 @@ struct pf_detector {
     pf_features *bank;
     pf_svm_model *corner_svm, *prefilter;
     double prefilter_threshold, train_size, threshold;
+    /* The re-ranker of a level's strongest peaks (may be NULL): see pf_detector_desc. */
+    pf_svm_model *reranker;
+    size_t rerank_pool;
+    double rerank_context, rerank_scale, rerank_offset;
     size_t n_shapes;
     pf_shape *shapes[PF_DETECTOR_MAX_SHAPES];
 };
@@ -50,6 +54,7 @@ void pf_detector_free(pf_detector *d)
     pf_features_free(d->bank);
     pf_svm_free(d->corner_svm);
     pf_svm_free(d->prefilter);
+    pf_svm_free(d->reranker);
     for (size_t i = 0; i < d->n_shapes; i++)
         pf_shape_free(d->shapes[i]);
     free(d);
@@ -81,6 +86,14 @@ static enum pf_status check_detector(pf_detector *d)
     const size_t dim = pf_features_dim(d->bank);
     if (!fits_bank(d->corner_svm, dim, 0) || (d->prefilter && !fits_bank(d->prefilter, dim, 1)))
         return PF_ERR_MISMATCH;
+    if (d->reranker) {
+        if (d->rerank_pool == 0 || d->rerank_pool > PF_DETECTOR_MAX_RERANK_POOL ||
+            !(d->rerank_context >= 1.05 && d->rerank_context <= 4) ||
+            !(d->rerank_scale > 0) || !isfinite(d->rerank_scale) || !isfinite(d->rerank_offset))
+            return PF_ERR_ARG;
+        if (!fits_bank(d->reranker, 2 * dim, 0))
+            return PF_ERR_MISMATCH;
+    }
     return PF_OK;
 }
 
@@ -136,6 +149,13 @@ enum pf_status pf_detector_new(const pf_detector_desc *desc, pf_detector **out)
     enum pf_status st = copy_svm(desc->corner_svm, &d->corner_svm);
     if (st == PF_OK && desc->prefilter)
         st = copy_svm(desc->prefilter, &d->prefilter);
+    if (st == PF_OK && desc->reranker) {
+        st = copy_svm(desc->reranker, &d->reranker);
+        d->rerank_pool = desc->rerank_pool;
+        d->rerank_context = desc->rerank_context;
+        d->rerank_scale = desc->rerank_scale;
+        d->rerank_offset = desc->rerank_offset;
+    }
     for (size_t i = 0; i < desc->n_shapes && st == PF_OK; i++) {
         if (!desc->shapes[i]) {
             st = PF_ERR_NULL;
@@ -165,6 +185,11 @@ enum pf_status pf_detector_describe(const pf_detector *d, pf_detector_desc *out)
     out->prefilter_threshold = d->prefilter_threshold;
     out->train_size = d->train_size;
     out->threshold = d->threshold;
+    out->reranker = d->reranker;
+    out->rerank_pool = d->rerank_pool;
+    out->rerank_context = d->rerank_context;
+    out->rerank_scale = d->rerank_scale;
+    out->rerank_offset = d->rerank_offset;
     out->n_shapes = d->n_shapes;
     for (size_t i = 0; i < d->n_shapes; i++)
         out->shapes[i] = d->shapes[i];
@@ -258,7 +283,7 @@ static enum pf_status parse_bundle(const char *data, size_t size, pf_detector *d
         buf[len - 1] = '\0';
     if (strcmp(buf, MAGIC) != 0)
         return PF_ERR_FORMAT;
-    int have_features = 0, have_size = 0, have_pre = 0, have_threshold = 0, ended = 0;
+    int have_features = 0, have_size = 0, have_pre = 0, have_threshold = 0, have_rerank = 0, ended = 0;
     while (!ended && read_line(&r, &line, &len)) {
         if (copy_line(line, len, buf, sizeof buf) != 0)
             return PF_ERR_PARSE;
@@ -290,6 +315,14 @@ static enum pf_status parse_bundle(const char *data, size_t size, pf_detector *d
             if (parse_number(tok[1], &d->prefilter_threshold))
                 return PF_ERR_PARSE;
             have_pre = 1;
+        } else if (!strcmp(tok[0], "rerank") && n == 5 && !have_rerank) {
+            double pool;
+            if (parse_number(tok[1], &pool) || !(pool >= 1 && pool <= PF_DETECTOR_MAX_RERANK_POOL) ||
+                pool != floor(pool) || parse_number(tok[2], &d->rerank_context) ||
+                parse_number(tok[3], &d->rerank_scale) || parse_number(tok[4], &d->rerank_offset))
+                return PF_ERR_PARSE;
+            d->rerank_pool = (size_t)pool;
+            have_rerank = 1;
         } else if (!strcmp(tok[0], "threshold") && n == 2 && !have_threshold) {
             if (parse_number(tok[1], &d->threshold))
                 return PF_ERR_PARSE;
@@ -313,6 +346,8 @@ static enum pf_status parse_bundle(const char *data, size_t size, pf_detector *d
                 st = pf_svm_load_buffer(body, body_len, &d->corner_svm);
             } else if (!strcmp(tok[1], "prefilter_svm") && !d->prefilter) {
                 st = pf_svm_load_buffer(body, body_len, &d->prefilter);
+            } else if (!strcmp(tok[1], "rerank_svm") && !d->reranker) {
+                st = pf_svm_load_buffer(body, body_len, &d->reranker);
             } else if (!strcmp(tok[1], "shape") && d->n_shapes < PF_DETECTOR_MAX_SHAPES) {
                 st = pf_shape_load_buffer(body, body_len, &d->shapes[d->n_shapes]);
                 if (st == PF_OK)
@@ -330,7 +365,7 @@ static enum pf_status parse_bundle(const char *data, size_t size, pf_detector *d
     }
     /* Everything required, and nothing after the end but blank space. */
     if (!ended || !have_features || !have_size || !d->corner_svm || d->n_shapes == 0 ||
-        (d->prefilter && !have_pre))
+        (d->prefilter && !have_pre) || !d->reranker != !have_rerank)
         return PF_ERR_PARSE;
     for (; r.p < r.end; r.p++)
         if (*r.p != '\n' && *r.p != ' ' && *r.p != '\t' && *r.p != '\r')
@@ -392,21 +427,26 @@ static enum pf_status write_bundle(const pf_detector *d, char *buf, size_t *len)
                      d->prefilter_threshold);
     if (n >= 0 && (size_t)n < sizeof head && !isnan(d->threshold))
         n += snprintf(head + n, sizeof head - (size_t)n, "threshold %.17g\n", d->threshold);
+    if (n >= 0 && (size_t)n < sizeof head && d->reranker)
+        n += snprintf(head + n, sizeof head - (size_t)n, "rerank %zu %.17g %.17g %.17g\n",
+                      d->rerank_pool, d->rerank_context, d->rerank_scale, d->rerank_offset);
     if (n < 0 || (size_t)n >= sizeof head)
         return PF_ERR_ARG;
     if (buf)
         memcpy(buf, head, (size_t)n);
     pos += (size_t)n;
-    for (size_t part = 0; part < 2 + d->n_shapes; part++) {
-        const pf_svm_model *m = part == 0 ? d->corner_svm : part == 1 ? d->prefilter : NULL;
-        if (part == 1 && !m)
+    static const char *const svm_sections[3] = {"corner_svm", "prefilter_svm", "rerank_svm"};
+    for (size_t part = 0; part < 3 + d->n_shapes; part++) {
+        const pf_svm_model *m = part == 0 ? d->corner_svm : part == 1 ? d->prefilter
+                                : part == 2 ? d->reranker : NULL;
+        if ((part == 1 || part == 2) && !m)
             continue;
         size_t body = 0, written;
-        enum pf_status st = m ? pf_svm_save_size(m, &body) : pf_shape_text_size(d->shapes[part - 2], &body);
+        enum pf_status st = m ? pf_svm_save_size(m, &body) : pf_shape_text_size(d->shapes[part - 3], &body);
         if (st != PF_OK)
             return st;
-        if (part < 2)
-            n = snprintf(head, sizeof head, "section %s %zu\n", part == 0 ? "corner_svm" : "prefilter_svm", body);
+        if (part < 3)
+            n = snprintf(head, sizeof head, "section %s %zu\n", svm_sections[part], body);
         else
             n = snprintf(head, sizeof head, "section shape %zu\n", body);
         if (buf)
@@ -420,7 +460,7 @@ static enum pf_status write_bundle(const pf_detector *d, char *buf, size_t *len)
                 char *tmp = malloc(body + 1);
                 if (!tmp)
                     return PF_ERR_NOMEM;
-                st = pf_shape_text(d->shapes[part - 2], tmp, body + 1, &written);
+                st = pf_shape_text(d->shapes[part - 3], tmp, body + 1, &written);
                 memcpy(buf + pos, tmp, body);
                 free(tmp);
             }
@@ -873,6 +913,98 @@ typedef struct level_job {
     pf_detect_timing timing;
 } level_job;
 
+enum pf_status pf_rerank_features(const pf_features *bank, const pf_image *level, double context,
+                                  const pf_candidate *c, size_t n, float *out, size_t out_len)
+{
+    if (!bank || !level || (n && (!c || !out)))
+        return PF_ERR_NULL;
+    size_t dim = pf_features_dim(bank);
+    if (!(context >= 1.05 && context <= 4))
+        return PF_ERR_ARG;
+    if (n > SIZE_MAX / (2 * dim) || out_len < n * 2 * dim)
+        return PF_ERR_SIZE;
+    if (n == 0)
+        return PF_OK;
+    size_t cw = (size_t)lround((double)level->width / context);
+    size_t ch = (size_t)lround((double)level->height / context);
+    pf_image *coarse = NULL;
+    pf_feature_map *fm = NULL, *fc = NULL;
+    enum pf_status st = pf_image_resize(level, cw ? cw : 1, ch ? ch : 1, &coarse);
+    if (st == PF_OK)
+        st = pf_feature_map_new(bank, level, &fm);
+    if (st == PF_OK)
+        st = pf_feature_map_new(bank, coarse, &fc);
+    for (size_t i = 0; i < n && st == PF_OK; i++) {
+        if (!isfinite(c[i].x) || !isfinite(c[i].y)) {
+            st = PF_ERR_ARG;
+            break;
+        }
+        /* The nearest pixel of each image (pixel centres at integers + 0.5 scale alike). */
+        const pf_image *img[2] = {level, coarse};
+        const pf_feature_map *map[2] = {fm, fc};
+        for (int k = 0; k < 2 && st == PF_OK; k++) {
+            double f = k ? 1 / context : 1;
+            double x = (c[i].x + 0.5) * f - 0.5, y = (c[i].y + 0.5) * f - 0.5;
+            double xmax = (double)img[k]->width - 1, ymax = (double)img[k]->height - 1;
+            size_t ix = (size_t)lround(x < 0 ? 0 : x > xmax ? xmax : x);
+            size_t iy = (size_t)lround(y < 0 ? 0 : y > ymax ? ymax : y);
+            st = pf_feature_map_at(map[k], ix, iy, out + (i * 2 + (size_t)k) * dim, dim);
+        }
+    }
+    pf_feature_map_free(fm);
+    pf_feature_map_free(fc);
+    pf_image_free(coarse);
+    return st;
+}
+
+typedef struct ranked {
+    pf_candidate c;
+    size_t rank; /* before re-ranking: ties keep that order */
+} ranked;
+
+static int by_reranked(const void *a, const void *b)
+{
+    const ranked *p = a, *q = b;
+    if (p->c.confidence != q->c.confidence)
+        return p->c.confidence > q->c.confidence ? -1 : 1;
+    return (p->rank > q->rank) - (p->rank < q->rank);
+}
+
+/* The level's candidates (strongest first) re-scored by the bundle's re-ranker; the best keep
+ * of them stay, strongest first (see pf_detector_desc). */
+static enum pf_status rerank(const pf_detector *d, const pf_image *level, pf_candidate *c,
+                             size_t *n, size_t keep)
+{
+    size_t nc = *n, dim2 = 2 * pf_features_dim(d->bank);
+    if (nc == 0)
+        return PF_OK;
+    float *x = malloc(nc * dim2 * sizeof *x), *dec = malloc(nc * sizeof *dec);
+    ranked *r = malloc(nc * sizeof *r);
+    enum pf_status st = x && dec && r ? PF_OK : PF_ERR_NOMEM;
+    if (st == PF_OK)
+        st = pf_rerank_features(d->bank, level, d->rerank_context, c, nc, x, nc * dim2);
+    if (st == PF_OK)
+        st = pf_svm_fast_decision(d->reranker, x, nc, dim2, dec, nc);
+    if (st == PF_OK) {
+        pf_svm_info info;
+        pf_svm_get_info(d->reranker, &info);
+        double sign = info.labels[0] == 1 ? 1 : -1; /* the value votes for the first label */
+        for (size_t i = 0; i < nc; i++) {
+            r[i].c = c[i];
+            r[i].c.confidence = d->rerank_scale * sign * (double)dec[i] + d->rerank_offset;
+            r[i].rank = i;
+        }
+        qsort(r, nc, sizeof *r, by_reranked);
+        *n = nc < keep ? nc : keep;
+        for (size_t i = 0; i < *n; i++)
+            c[i] = r[i].c;
+    }
+    free(x);
+    free(dec);
+    free(r);
+    return st;
+}
+
 static void run_level(const level_inputs *in, level_job *job)
 {
     const pf_detector *d = in->d;
@@ -883,10 +1015,12 @@ static void run_level(const level_inputs *in, level_job *job)
      * (the search's cost grows with about the fourth power of the first and linearly with the
      * second). */
     const size_t n_level = options->max_candidates + options->extra_candidates;
+    /* With a re-ranker, more peaks are scored and the best n_level of them kept. */
+    const size_t n_pool = d->reranker && d->rerank_pool > n_level ? d->rerank_pool : n_level;
     job->best = -INFINITY;
     pf_image *level = NULL, *gx = NULL, *gy = NULL;
     pf_detection *dets = malloc(options->max_objects * sizeof *dets);
-    job->cand = malloc(n_level * sizeof *job->cand);
+    job->cand = malloc(n_pool * sizeof *job->cand);
     enum pf_status st = dets && job->cand ? PF_OK : PF_ERR_NOMEM;
     if (st == PF_OK && (job->w != gray->width || job->h != gray->height))
         st = pf_image_resize(gray, job->w, job->h, &level);
@@ -914,14 +1048,13 @@ static void run_level(const level_inputs *in, level_job *job)
         if (st == PF_OK)
             grad_mean = mean_magnitude(gx, gy);
     }
-    pf_image_free(level);
     double t1 = pf__now_ms();
     size_t n_cand = 0;
     if (st == PF_OK) {
         pf_candidate_params cp;
         pf_candidate_params_default(&cp);
         cp.threshold = options->candidate_threshold;
-        cp.max_candidates = n_level;
+        cp.max_candidates = n_pool;
         cp.min_distance = options->min_distance / (double)options->step;
         cp.scale = (double)options->step;
         /* Pixels near the edge see a patch largely outside the image: their margins are
@@ -929,10 +1062,16 @@ static void run_level(const level_inputs *in, level_job *job)
          * peaks lie within a pixel or two of the frame), and a corner right on the edge is
          * rare (cut cubes lose it). */
         cp.border = (BORDER + options->step - 1) / options->step;
-        st = pf_heatmap_candidates(job->heat, &cp, job->cand, n_level, &n_cand);
+        st = pf_heatmap_candidates(job->heat, &cp, job->cand, n_pool, &n_cand);
     }
     double t2 = pf__now_ms();
     job->timing.candidates_ms += t2 - t1;
+    if (st == PF_OK && d->reranker) {
+        st = rerank(d, img, job->cand, &n_cand, n_level);
+        job->timing.svm_ms += pf__now_ms() - t2;
+    }
+    pf_image_free(level);
+    t2 = pf__now_ms();
     size_t cap_objects = 0;
     for (size_t s = 0; s < d->n_shapes && st == PF_OK; s++) {
         pf_search_params sp;

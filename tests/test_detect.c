@@ -140,6 +140,12 @@ static void test_hostile_bundles(void **state)
     assert_null(d);
     assert_int_equal(pf_detector_load_file("tests/fuzz/seeds/bundle/tiny.pfd", &d), PF_OK);
     pf_detector_free(d);
+    assert_int_equal(pf_detector_load_file("tests/fuzz/seeds/bundle/tiny-rerank.pfd", &d), PF_OK);
+    pf_detector_desc rd;
+    pf_detector_describe(d, &rd);
+    assert_non_null(rd.reranker);
+    assert_int_equal(rd.rerank_pool, 8);
+    pf_detector_free(d);
     free(bad);
     free(text);
 }
@@ -474,6 +480,193 @@ static void test_levels_on_threads(void **state)
     pf_detector_free(d);
 }
 
+/* ---- the re-ranker ---------------------------------------------------------------------- */
+
+/* A small two-class RBF model over the re-ranker's 2 x 277 features: support vectors on both
+ * halves (the level's descriptor and the coarser one). max_index = 554, or 555 (too many). */
+static pf_svm_model *small_reranker(int max_index, const char *labels)
+{
+    char text[1024];
+    snprintf(text, sizeof text,
+             "svm_type c_svc\nkernel_type rbf\ngamma 1\nnr_class 2\ntotal_sv 3\nrho 0.1\n"
+             "label %s\nnr_sv 2 1\nSV\n"
+             "1.5 1:0.2 30:0.3 300:0.25 %d:0.1\n0.5 5:0.4 200:0.2 400:0.3\n-2 10:0.3 290:0.3\n",
+             labels, max_index);
+    pf_svm_model *m = NULL;
+    assert_int_equal(pf_svm_load_buffer(text, strlen(text), &m), PF_OK);
+    return m;
+}
+
+static pf_detector *with_reranker(const pf_detector *base, const pf_svm_model *r, size_t pool,
+                                  double context, double scale, double offset, enum pf_status want)
+{
+    pf_detector_desc desc;
+    assert_int_equal(pf_detector_describe(base, &desc), PF_OK);
+    desc.reranker = r;
+    desc.rerank_pool = pool;
+    desc.rerank_context = context;
+    desc.rerank_scale = scale;
+    desc.rerank_offset = offset;
+    pf_detector *d = (pf_detector *)(void *)&desc; /* must come back NULL on failure */
+    assert_int_equal(pf_detector_new(&desc, &d), want);
+    if (want != PF_OK)
+        assert_null(d);
+    return d;
+}
+
+/* A bundle with a re-ranker: round trip, checks, and what it does to the candidates. */
+static void test_reranker(void **state)
+{
+    (void)state;
+    pf_detector *base = load_default();
+    pf_detector_desc bd;
+    pf_detector_describe(base, &bd);
+    pf_svm_model *r = small_reranker(554, "1 -1");
+    pf_detector *d = with_reranker(base, r, 60, 1.6, 1, 0.7, PF_OK);
+    /* Through a buffer and back: the same bytes, the same parameters. */
+    size_t need, written, again_len;
+    assert_int_equal(pf_detector_save_size(d, &need), PF_OK);
+    char *text = malloc(need), *again = malloc(need);
+    assert_int_equal(pf_detector_save_buffer(d, text, need, &written), PF_OK);
+    pf_detector *back;
+    assert_int_equal(pf_detector_load_buffer(text, written, &back), PF_OK);
+    assert_int_equal(pf_detector_save_buffer(back, again, need, &again_len), PF_OK);
+    assert_int_equal(again_len, written);
+    assert_memory_equal(again, text, written);
+    pf_detector_desc desc;
+    pf_detector_describe(back, &desc);
+    assert_non_null(desc.reranker);
+    assert_int_equal(desc.rerank_pool, 60);
+    assert_true(desc.rerank_context == 1.6 && desc.rerank_scale == 1 && desc.rerank_offset == 0.7);
+    pf_detector_free(back);
+    /* Its line without its section, its section without its line, a bad pool: refused. */
+    char *line = strstr(text, "rerank 60 ");
+    assert_non_null(line);
+    size_t la = (size_t)(line - text), le = la;
+    while (text[le] != '\n')
+        le++;
+    le++;
+    char *bad = malloc(written + 64);
+    memcpy(bad, text, la);
+    memcpy(bad + la, text + le, written - le);
+    assert_int_equal(pf_detector_load_buffer(bad, written - (le - la), &back), PF_ERR_PARSE);
+    const char *pools[] = {"rerank 0 1.6 1 0.7\n", "rerank 12.5 1.6 1 0.7\n", "rerank 5000 1.6 1 0.7\n",
+                           "rerank 60 1.6 1\n", "rerank 60 nan 1 0.7\n"};
+    for (size_t k = 0; k < sizeof pools / sizeof pools[0]; k++) {
+        size_t n = strlen(pools[k]);
+        memcpy(bad, text, la);
+        memcpy(bad + la, pools[k], n);
+        memcpy(bad + la + n, text + le, written - le);
+        assert_int_not_equal(pf_detector_load_buffer(bad, la + n + written - le, &back), PF_OK);
+    }
+    size_t base_size;
+    assert_int_equal(pf_detector_save_size(base, &base_size), PF_OK);
+    char *plain = malloc(base_size + 64);
+    assert_int_equal(pf_detector_save_buffer(base, plain, base_size, &written), PF_OK);
+    char *th = strstr(plain, "threshold 12");
+    assert_non_null(th);
+    size_t ta = (size_t)(th - plain);
+    const char *lone = "rerank 60 1.6 1 0.7\n";
+    memcpy(bad, plain, ta);
+    memcpy(bad + ta, lone, strlen(lone));
+    memcpy(bad + ta + strlen(lone), plain + ta, written - ta);
+    assert_int_equal(pf_detector_load_buffer(bad, written + strlen(lone), &back), PF_ERR_PARSE);
+    /* A model wider than the features, or without the corner label; parameters out of range. */
+    pf_svm_model *wide = small_reranker(555, "1 -1"), *unlabelled = small_reranker(554, "2 -1");
+    with_reranker(base, wide, 60, 1.6, 1, 0, PF_ERR_MISMATCH);
+    with_reranker(base, unlabelled, 60, 1.6, 1, 0, PF_ERR_MISMATCH);
+    with_reranker(base, r, 0, 1.6, 1, 0, PF_ERR_ARG);
+    with_reranker(base, r, PF_DETECTOR_MAX_RERANK_POOL + 1, 1.6, 1, 0, PF_ERR_ARG);
+    with_reranker(base, r, 60, 1.0, 1, 0, PF_ERR_ARG);
+    with_reranker(base, r, 60, NAN, 1, 0, PF_ERR_ARG);
+    with_reranker(base, r, 60, 1.6, 0, 0, PF_ERR_ARG);
+    with_reranker(base, r, 60, 1.6, 1, INFINITY, PF_ERR_ARG);
+
+    /* Detection: at most the level's candidates, the re-ranker's order within each level, and
+     * its calibration applied (offset and scale move every confidence alike); the same on
+     * threads. */
+    pf_synth_params sp;
+    pf_synth_params_default(&sp);
+    uint8_t *px = malloc(sp.width * sp.height * 3);
+    pf_synth_truth truth;
+    assert_int_equal(pf_synth_render(&sp, 23, PF_RGB8, px, sp.width * 3, &truth), PF_OK);
+    pf_image_view v = {px, sp.width, sp.height, sp.width * 3, PF_RGB8};
+    pf_detect_options o;
+    pf_detect_options_default(&o);
+    pf_detections *plain_r, *one, *shifted, *threaded;
+    assert_int_equal(pf_detect(base, &v, &o, &plain_r), PF_OK);
+    assert_int_equal(pf_detect(d, &v, &o, &one), PF_OK);
+    pf_detector *d2 = with_reranker(base, r, 60, 1.6, 2, 5, PF_OK);
+    assert_int_equal(pf_detect(d2, &v, &o, &shifted), PF_OK);
+    o.threads = 3;
+    assert_int_equal(pf_detect(d, &v, &o, &threaded), PF_OK);
+    size_t per_level = o.max_candidates + o.extra_candidates;
+    assert_true(one->n_candidates <= one->n_levels * per_level);
+    assert_int_equal(shifted->n_candidates, one->n_candidates);
+    assert_int_equal(threaded->n_candidates, one->n_candidates);
+    int differs = one->n_candidates != plain_r->n_candidates;
+    for (size_t k = 0; k < one->n_candidates; k++) {
+        const pf_candidate *a = &one->candidates[k], *b = &shifted->candidates[k];
+        assert_true(a->x == b->x && a->y == b->y);
+        /* confidence = scale x decision + offset */
+        assert_true(fabs((b->confidence - 5) - 2 * (a->confidence - 0.7)) < 1e-9 * (1 + fabs(b->confidence)));
+        const pf_candidate *t = &threaded->candidates[k];
+        assert_true(t->x == a->x && t->y == a->y && t->confidence == a->confidence);
+        if (!differs)
+            differs = a->x != plain_r->candidates[k].x || a->confidence != plain_r->candidates[k].confidence;
+    }
+    assert_true(differs);
+    /* Within a level (consecutive runs), strongest first. */
+    size_t descending = 0;
+    for (size_t k = 1; k < one->n_candidates; k++)
+        descending += one->candidates[k].confidence <= one->candidates[k - 1].confidence;
+    assert_true(descending + one->n_levels >= one->n_candidates);
+    check_objects(one, sp.width, sp.height);
+    pf_detections_free(plain_r);
+    pf_detections_free(one);
+    pf_detections_free(shifted);
+    pf_detections_free(threaded);
+
+    /* The features themselves: the level's descriptor first, and bad arguments refused. */
+    pf_features *bank;
+    assert_int_equal(pf_features_new(&bd.features, &bank), PF_OK);
+    size_t dim = pf_features_dim(bank);
+    pf_image *gray;
+    assert_int_equal(pf_intensity(&v, &gray), PF_OK);
+    pf_candidate pts[2] = {{100.4, 200.6, 1, -1}, {-3, 1e4, 0, -1}};
+    float *f = malloc(4 * dim * sizeof *f), *at = malloc(dim * sizeof *at);
+    assert_int_equal(pf_rerank_features(bank, gray, 1.6, pts, 2, f, 4 * dim), PF_OK);
+    pf_feature_map *map;
+    assert_int_equal(pf_feature_map_new(bank, gray, &map), PF_OK);
+    assert_int_equal(pf_feature_map_at(map, 100, 201, at, dim), PF_OK);
+    assert_memory_equal(f, at, dim * sizeof *f);
+    assert_int_equal(pf_feature_map_at(map, 0, gray->height - 1, at, dim), PF_OK); /* clamped */
+    assert_memory_equal(f + 2 * dim, at, dim * sizeof *f);
+    pf_feature_map_free(map);
+    assert_int_equal(pf_rerank_features(bank, gray, 1.6, pts, 2, f, 4 * dim - 1), PF_ERR_SIZE);
+    assert_int_equal(pf_rerank_features(bank, gray, 1.0, pts, 2, f, 4 * dim), PF_ERR_ARG);
+    assert_int_equal(pf_rerank_features(NULL, gray, 1.6, pts, 2, f, 4 * dim), PF_ERR_NULL);
+    assert_int_equal(pf_rerank_features(bank, gray, 1.6, NULL, 2, f, 4 * dim), PF_ERR_NULL);
+    pts[1].x = NAN;
+    assert_int_equal(pf_rerank_features(bank, gray, 1.6, pts, 2, f, 4 * dim), PF_ERR_ARG);
+    assert_int_equal(pf_rerank_features(bank, gray, 1.6, pts, 0, NULL, 0), PF_OK);
+    free(f);
+    free(at);
+    pf_image_free(gray);
+    pf_features_free(bank);
+    free(px);
+    free(bad);
+    free(plain);
+    free(text);
+    free(again);
+    pf_svm_free(r);
+    pf_svm_free(wide);
+    pf_svm_free(unlabelled);
+    pf_detector_free(d);
+    pf_detector_free(d2);
+    pf_detector_free(base);
+}
+
 static void test_detect_bad_input(void **state)
 {
     (void)state;
@@ -534,6 +727,7 @@ int main(void)
         cmocka_unit_test(test_level_test_options),
         cmocka_unit_test(test_threads_share_a_detector),
         cmocka_unit_test(test_levels_on_threads),
+        cmocka_unit_test(test_reranker),
         cmocka_unit_test(test_detect_bad_input),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -319,7 +319,11 @@ int cmd_bundle(int argc, char **argv)
     pf_feature_params_default(&desc.features);
     desc.train_size = 80;
     desc.threshold = NAN; /* the search's default unless --threshold */
-    const char *svm_path = NULL, *pre_path = NULL, *out = NULL, *shape_paths[PF_DETECTOR_MAX_SHAPES];
+    const char *svm_path = NULL, *pre_path = NULL, *rerank_path = NULL, *out = NULL;
+    const char *shape_paths[PF_DETECTOR_MAX_SHAPES];
+    desc.rerank_pool = 60;
+    desc.rerank_context = 1.6;
+    desc.rerank_scale = 1;
     size_t n_shapes = 0;
     int bad = 0;
     for (int i = 1; i < argc; i++) {
@@ -327,6 +331,8 @@ int cmd_bundle(int argc, char **argv)
         int v = i + 1 < argc;
         if (!strcmp(a, "--help")) {
             printf("usage: partfit bundle --corner-svm M [--prefilter P --prefilter-threshold T]\n"
+                   "       [--reranker R [--rerank-pool N] [--rerank-context C] [--rerank-scale A]\n"
+                   "        [--rerank-offset B]]\n"
                    "       --shape S [--shape S2 ...] [--train-size PX] [--threshold T] --out cube.pfd\n"
                    "Puts a detector together: the corner SVM (and its cascade prefilter), the\n"
                    "feature parameters it was trained with (feature options), the cube size it\n"
@@ -340,6 +346,16 @@ int cmd_bundle(int argc, char **argv)
             pre_path = argv[++i];
         } else if (v && !strcmp(a, "--prefilter-threshold")) {
             desc.prefilter_threshold = atof(argv[++i]);
+        } else if (v && !strcmp(a, "--reranker")) {
+            rerank_path = argv[++i];
+        } else if (v && !strcmp(a, "--rerank-pool")) {
+            desc.rerank_pool = strtoul(argv[++i], NULL, 10);
+        } else if (v && !strcmp(a, "--rerank-context")) {
+            desc.rerank_context = atof(argv[++i]);
+        } else if (v && !strcmp(a, "--rerank-scale")) {
+            desc.rerank_scale = atof(argv[++i]);
+        } else if (v && !strcmp(a, "--rerank-offset")) {
+            desc.rerank_offset = atof(argv[++i]);
         } else if (v && !strcmp(a, "--shape") && n_shapes < PF_DETECTOR_MAX_SHAPES) {
             shape_paths[n_shapes++] = argv[++i];
         } else if (v && !strcmp(a, "--train-size")) {
@@ -357,18 +373,21 @@ int cmd_bundle(int argc, char **argv)
         fprintf(stderr, "partfit bundle: --corner-svm, --shape and --out are required (see --help)\n");
         return 2;
     }
-    pf_svm_model *svm = NULL, *pre = NULL;
+    pf_svm_model *svm = NULL, *pre = NULL, *rerank = NULL;
     pf_shape *shapes[PF_DETECTOR_MAX_SHAPES] = {0};
     pf_detector *det = NULL;
     const char *what = svm_path;
     enum pf_status st = pf_svm_load_file(svm_path, &svm);
     if (st == PF_OK && pre_path)
         st = pf_svm_load_file(what = pre_path, &pre);
+    if (st == PF_OK && rerank_path)
+        st = pf_svm_load_file(what = rerank_path, &rerank);
     for (size_t k = 0; k < n_shapes && st == PF_OK; k++)
         st = pf_shape_load_file(what = shape_paths[k], &shapes[k]);
     if (st == PF_OK) {
         desc.corner_svm = svm;
         desc.prefilter = pre;
+        desc.reranker = rerank;
         desc.n_shapes = n_shapes;
         for (size_t k = 0; k < n_shapes; k++)
             desc.shapes[k] = shapes[k];
@@ -383,6 +402,7 @@ int cmd_bundle(int argc, char **argv)
     pf_detector_free(det);
     pf_svm_free(svm);
     pf_svm_free(pre);
+    pf_svm_free(rerank);
     for (size_t k = 0; k < n_shapes; k++)
         pf_shape_free(shapes[k]);
     return rc;

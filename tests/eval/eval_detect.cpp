@@ -101,15 +101,19 @@ static double median(std::vector<double> v)
     return v[v.size() / 2];
 }
 
+// The figures' prefix: "detect", or "detect_NAME" with --name (another bundle side by side).
+static std::string prefix = "detect";
+
 static void report(const char *set, const Tally &t)
 {
-    printf("detect.%s.images %d\n", set, t.images);
-    printf("detect.%s.cubes %d\n", set, t.cubes);
-    printf("detect.%s.recall %.4f\n", set, t.cubes ? (double)t.right / t.cubes : 0);
-    printf("detect.%s.precision %.4f\n", set, t.detections ? (double)t.right / t.detections : 1);
-    printf("detect.%s.false_detections_per_image %.4f\n", set, t.images ? (double)(t.detections - t.right) / t.images : 0);
-    printf("detect.%s.median_corner_error_px %.3f\n", set, median(t.errors));
-    printf("detect.%s.median_ms_per_image %.1f\n", set, median(t.ms));
+    const char *p = prefix.c_str();
+    printf("%s.%s.images %d\n", p, set, t.images);
+    printf("%s.%s.cubes %d\n", p, set, t.cubes);
+    printf("%s.%s.recall %.4f\n", p, set, t.cubes ? (double)t.right / t.cubes : 0);
+    printf("%s.%s.precision %.4f\n", p, set, t.detections ? (double)t.right / t.detections : 1);
+    printf("%s.%s.false_detections_per_image %.4f\n", p, set, t.images ? (double)(t.detections - t.right) / t.images : 0);
+    printf("%s.%s.median_corner_error_px %.3f\n", p, set, median(t.errors));
+    printf("%s.%s.median_ms_per_image %.1f\n", p, set, median(t.ms));
     fflush(stdout);
 }
 
@@ -129,6 +133,7 @@ int main(int argc, char **argv)
     for (int i = 1; i + 1 < argc; i += 2) {
         std::string a = argv[i];
         if (a == "--model") model = argv[i + 1];
+        else if (a == "--name") prefix = std::string("detect_") + argv[i + 1];
         else if (a == "--real") real.push_back(argv[i + 1]);
         else if (a == "--synth") n_synth = strtoul(argv[i + 1], NULL, 10);
         else if (a == "--seed") seed = strtoull(argv[i + 1], NULL, 10);
@@ -184,9 +189,9 @@ int main(int argc, char **argv)
             pf_detections_free(r);
         }
         report("synthetic", all);
-        printf("detect.synthetic.empty_scene_false_detections_per_image %.4f\n",
+        printf("%s.synthetic.empty_scene_false_detections_per_image %.4f\n", prefix.c_str(),
                empty.images ? (double)(empty.detections - empty.right) / empty.images : 0);
-        printf("detect.synthetic.impossible_scene_false_detections_per_image %.4f\n",
+        printf("%s.synthetic.impossible_scene_false_detections_per_image %.4f\n", prefix.c_str(),
                impossible.images ? (double)(impossible.detections - impossible.right) / impossible.images : 0);
     }
     // Real photos: cubes as annotated.

@@ -1,0 +1,247 @@
+/* partfit train-reranker: the detector's re-ranker of a level's peaks, trained with libsvm.
+ *
+ * The corner SVM learns corners against random, edge and sticker points; on a level, though,
+ * the corners compete with that level's other peaks. So the re-ranker learns from the peaks
+ * themselves: each cube of a rendered scene on a level where it measures the training size
+ * (as the detector's nearest level would show it), that level's strongest peaks as the
+ * detector finds them, each labelled a corner when it lies within 6% of the size of one of
+ * the cube's corners in view, described by pf_rerank_features(). */
+#include <libsvm/svm.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "cli.h"
+
+static const char usage_text[] =
+    "usage: partfit train-reranker [--model cube.pfd] [--synth N] --out rerank.model\n"
+    "Trains the re-ranker of the detector's candidates (libsvm C-SVC, RBF kernel; label 1 = a\n"
+    "cube's corner) on the strongest peaks of rendered scenes, each cube on a level where it\n"
+    "measures the bundle's training size. Bundle it with partfit bundle --reranker.\n"
+    "  --model FILE        the detector whose corner SVM finds the peaks (default models/cube.pfd)\n"
+    "  --synth N           rendered scenes (default 150), seeds from --synth-seed (default 300000)\n"
+    "  --pool N            peaks a level (default 60)\n"
+    "  --context C         the coarser descriptor's scale ratio (default 1.6)\n"
+    "  --C C --gamma G     the SVM's parameters (default 4 and 1)\n"
+    "  --out FILE          the model (default rerank.model)\n";
+
+typedef struct samples {
+    size_t n, cap, dim;
+    float *x;
+    double *y;
+} samples;
+
+static int add_sample(samples *s, const float *x, double y)
+{
+    if (s->n == s->cap) {
+        size_t cap = s->cap ? 2 * s->cap : 1024;
+        float *gx = realloc(s->x, cap * s->dim * sizeof *gx);
+        if (!gx)
+            return -1;
+        s->x = gx;
+        double *gy = realloc(s->y, cap * sizeof *gy);
+        if (!gy)
+            return -1;
+        s->y = gy;
+        s->cap = cap;
+    }
+    memcpy(s->x + s->n * s->dim, x, s->dim * sizeof *x);
+    s->y[s->n++] = y;
+    return 0;
+}
+
+/* The peaks of one cube's level, labelled, into s. The heatmap and candidates as pf_detect
+ * makes them on a level (its defaults: step, cascade, candidate threshold, spacing, border). */
+static enum pf_status cube_samples(const pf_detector_desc *desc, const pf_features *bank,
+                                   const pf_image *gray, const pf_synth_object *ob, size_t pool,
+                                   double context, samples *s)
+{
+    int n_visible = 0;
+    double size = 0;
+    for (int a = 0; a < 7; a++) {
+        n_visible += ob->visible[a] != 0;
+        for (int b = a + 1; b < 7; b++)
+            size = fmax(size, hypot(ob->corners[a][0] - ob->corners[b][0], ob->corners[a][1] - ob->corners[b][1]));
+    }
+    double scale = desc->train_size / size;
+    if (n_visible < 5 || !(scale <= 4))
+        return PF_OK; /* the detector enlarges at most 4 times */
+    size_t w = (size_t)lround((double)gray->width * scale), h = (size_t)lround((double)gray->height * scale);
+    if (w < 16 || h < 16)
+        return PF_OK;
+    pf_detect_options opt;
+    pf_detect_options_default(&opt);
+    pf_image *level = NULL, *heat = NULL;
+    pf_candidate *c = malloc(pool * sizeof *c);
+    float *x = malloc(pool * s->dim * sizeof *x);
+    enum pf_status st = c && x ? pf_image_resize(gray, w, h, &level) : PF_ERR_NOMEM;
+    if (st == PF_OK) {
+        pf_heatmap_params hp;
+        pf_heatmap_params_default(&hp);
+        hp.step = opt.step;
+        hp.prefilter = desc->prefilter;
+        hp.prefilter_threshold = desc->prefilter_threshold;
+        pf_heatmap_stats hs;
+        st = pf_heatmap(bank, desc->corner_svm, level, &hp, &heat, &hs);
+    }
+    size_t nc = 0;
+    if (st == PF_OK) {
+        pf_candidate_params cp;
+        pf_candidate_params_default(&cp);
+        cp.threshold = opt.candidate_threshold;
+        cp.max_candidates = pool;
+        cp.min_distance = opt.min_distance / (double)opt.step;
+        cp.scale = (double)opt.step;
+        cp.border = (4 + opt.step - 1) / opt.step; /* pf_detect's border of 4 level pixels */
+        st = pf_heatmap_candidates(heat, &cp, c, pool, &nc);
+    }
+    if (st == PF_OK)
+        st = pf_rerank_features(bank, level, context, c, nc, x, pool * s->dim);
+    double tolerance = 0.06 * desc->train_size;
+    for (size_t k = 0; k < nc && st == PF_OK; k++) {
+        double y = -1;
+        for (int j = 0; j < 7; j++) {
+            double cx = (ob->corners[j][0] + 0.5) * scale - 0.5, cy = (ob->corners[j][1] + 0.5) * scale - 0.5;
+            if (ob->visible[j] && hypot(c[k].x - cx, c[k].y - cy) <= tolerance)
+                y = 1;
+        }
+        if (add_sample(s, x + k * s->dim, y) != 0)
+            st = PF_ERR_NOMEM;
+    }
+    pf_image_free(heat);
+    pf_image_free(level);
+    free(c);
+    free(x);
+    return st;
+}
+
+static void quiet(const char *text)
+{
+    (void)text;
+}
+
+int cmd_train_reranker(int argc, char **argv)
+{
+    const char *model_path = "models/cube.pfd", *out = "rerank.model";
+    size_t n_synth = 150, pool = 60;
+    unsigned long long seed = 300000;
+    double context = 1.6, C = 4, gamma = 1;
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        int v = i + 1 < argc;
+        if (!strcmp(a, "--help")) {
+            printf("%s", usage_text);
+            return 0;
+        } else if (v && !strcmp(a, "--model")) {
+            model_path = argv[++i];
+        } else if (v && !strcmp(a, "--synth")) {
+            n_synth = strtoul(argv[++i], NULL, 10);
+        } else if (v && !strcmp(a, "--synth-seed")) {
+            seed = strtoull(argv[++i], NULL, 10);
+        } else if (v && !strcmp(a, "--pool")) {
+            pool = strtoul(argv[++i], NULL, 10);
+        } else if (v && !strcmp(a, "--context")) {
+            context = atof(argv[++i]);
+        } else if (v && !strcmp(a, "--C")) {
+            C = atof(argv[++i]);
+        } else if (v && !strcmp(a, "--gamma")) {
+            gamma = atof(argv[++i]);
+        } else if (v && !strcmp(a, "--out")) {
+            out = argv[++i];
+        } else {
+            fprintf(stderr, "partfit train-reranker: bad option '%s' (see --help)\n", a);
+            return 2;
+        }
+    }
+    if (n_synth == 0 || pool == 0 || pool > PF_DETECTOR_MAX_RERANK_POOL || !(context >= 1.05 && context <= 4) ||
+        !(C > 0) || !(gamma > 0)) {
+        fprintf(stderr, "partfit train-reranker: --synth, --pool, --context, --C and --gamma must be positive "
+                        "(pool at most %d, context 1.05 to 4)\n", PF_DETECTOR_MAX_RERANK_POOL);
+        return 2;
+    }
+    pf_detector *det = NULL;
+    enum pf_status st = pf_detector_load_file(model_path, &det);
+    if (st != PF_OK)
+        return cli_fail("train-reranker", model_path, st);
+    pf_detector_desc desc;
+    pf_detector_describe(det, &desc);
+    pf_features *bank = NULL;
+    st = pf_features_new(&desc.features, &bank);
+    samples s = {0, 0, bank ? 2 * pf_features_dim(bank) : 0, NULL, NULL};
+    pf_synth_params sp;
+    pf_synth_params_default(&sp);
+    uint8_t *px = st == PF_OK ? malloc(sp.width * sp.height * 3) : NULL;
+    if (st == PF_OK && !px)
+        st = PF_ERR_NOMEM;
+    for (size_t i = 0; i < n_synth && st == PF_OK; i++) {
+        pf_synth_truth truth;
+        pf_image *gray = NULL;
+        st = pf_synth_render(&sp, seed + i, PF_RGB8, px, sp.width * 3, &truth);
+        pf_image_view view = {px, sp.width, sp.height, sp.width * 3, PF_RGB8};
+        if (st == PF_OK)
+            st = pf_intensity(&view, &gray);
+        for (size_t o = 0; o < truth.n_objects && st == PF_OK; o++)
+            if (truth.objects[o].is_cube)
+                st = cube_samples(&desc, bank, gray, &truth.objects[o], pool, context, &s);
+        pf_image_free(gray);
+    }
+    free(px);
+    int rc = 0;
+    size_t positives = 0;
+    for (size_t i = 0; i < s.n; i++)
+        positives += s.y[i] > 0;
+    if (st != PF_OK) {
+        rc = cli_fail("train-reranker", "the peaks", st);
+    } else if (positives == 0 || positives == s.n) {
+        fprintf(stderr, "partfit train-reranker: the peaks hold only one class (%zu of %zu corners)\n", positives, s.n);
+        rc = 1;
+    } else {
+        fprintf(stderr, "train-reranker: %zu peaks, %zu of them corners\n", s.n, positives);
+        /* libsvm's problem: sparse rows of the dense features (every one is kept). */
+        struct svm_node *nodes = malloc(s.n * (s.dim + 1) * sizeof *nodes);
+        struct svm_node **rows = malloc(s.n * sizeof *rows);
+        if (!nodes || !rows) {
+            rc = cli_fail("train-reranker", "training", PF_ERR_NOMEM);
+        } else {
+            for (size_t i = 0; i < s.n; i++) {
+                rows[i] = nodes + i * (s.dim + 1);
+                for (size_t j = 0; j < s.dim; j++)
+                    rows[i][j] = (struct svm_node){(int)j + 1, s.x[i * s.dim + j]};
+                rows[i][s.dim] = (struct svm_node){-1, 0};
+            }
+            struct svm_problem prob = {(int)s.n, s.y, rows};
+            struct svm_parameter par;
+            memset(&par, 0, sizeof par);
+            par.svm_type = C_SVC;
+            par.kernel_type = RBF;
+            par.gamma = gamma;
+            par.C = C;
+            par.cache_size = 500;
+            par.eps = 1e-3;
+            par.shrinking = 1;
+            /* Corners are about one peak in ten: weigh the classes alike. */
+            int labels[2] = {1, -1};
+            double weights[2] = {(double)(s.n - positives) / (double)positives, 1};
+            par.nr_weight = 2;
+            par.weight_label = labels;
+            par.weight = weights;
+            svm_set_print_string_function(quiet);
+            struct svm_model *m = svm_train(&prob, &par);
+            if (!m || svm_save_model(out, m) != 0) {
+                fprintf(stderr, "partfit train-reranker: cannot train or write %s\n", out);
+                rc = 1;
+            } else {
+                fprintf(stderr, "wrote %s (%d SVs)\n", out, svm_get_nr_sv(m));
+            }
+            svm_free_and_destroy_model(&m);
+        }
+        free(nodes);
+        free(rows);
+    }
+    free(s.x);
+    free(s.y);
+    pf_features_free(bank);
+    pf_detector_free(det);
+    return rc;
+}
