@@ -6,12 +6,12 @@
  * (as the detector's nearest level would show it), that level's strongest peaks as the
  * detector finds them, each labelled a corner when it lies within 6% of the size of one of
  * the cube's corners in view, described by pf_rerank_features(). */
-#include <libsvm/svm.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include "../train/train.h"
 #include "cli.h"
 
 static const char usage_text[] =
@@ -26,36 +26,11 @@ static const char usage_text[] =
     "  --C C --gamma G     the SVM's parameters (default 4 and 1)\n"
     "  --out FILE          the model (default rerank.model)\n";
 
-typedef struct samples {
-    size_t n, cap, dim;
-    float *x;
-    double *y;
-} samples;
-
-static int add_sample(samples *s, const float *x, double y)
-{
-    if (s->n == s->cap) {
-        size_t cap = s->cap ? 2 * s->cap : 1024;
-        float *gx = realloc(s->x, cap * s->dim * sizeof *gx);
-        if (!gx)
-            return -1;
-        s->x = gx;
-        double *gy = realloc(s->y, cap * sizeof *gy);
-        if (!gy)
-            return -1;
-        s->y = gy;
-        s->cap = cap;
-    }
-    memcpy(s->x + s->n * s->dim, x, s->dim * sizeof *x);
-    s->y[s->n++] = y;
-    return 0;
-}
-
 /* The peaks of one cube's level, labelled, into s. The heatmap and candidates as pf_detect
  * makes them on a level (its defaults: step, cascade, candidate threshold, spacing, border). */
 static enum pf_status cube_samples(const pf_detector_desc *desc, const pf_features *bank,
                                    const pf_image *gray, const pf_synth_object *ob, size_t pool,
-                                   double context, samples *s)
+                                   double context, pf_sample_set *s)
 {
     int n_visible = 0;
     double size = 0;
@@ -106,19 +81,13 @@ static enum pf_status cube_samples(const pf_detector_desc *desc, const pf_featur
             if (ob->visible[j] && hypot(c[k].x - cx, c[k].y - cy) <= tolerance)
                 y = 1;
         }
-        if (add_sample(s, x + k * s->dim, y) != 0)
-            st = PF_ERR_NOMEM;
+        st = pf_sample_set_add(s, x + k * s->dim, y);
     }
     pf_image_free(heat);
     pf_image_free(level);
     free(c);
     free(x);
     return st;
-}
-
-static void quiet(const char *text)
-{
-    (void)text;
 }
 
 int cmd_train_reranker(int argc, char **argv)
@@ -168,7 +137,7 @@ int cmd_train_reranker(int argc, char **argv)
     pf_detector_describe(det, &desc);
     pf_features *bank = NULL;
     st = pf_features_new(&desc.features, &bank);
-    samples s = {0, 0, bank ? 2 * pf_features_dim(bank) : 0, NULL, NULL};
+    pf_sample_set s = {0, 0, bank ? 2 * pf_features_dim(bank) : 0, NULL, NULL};
     pf_synth_params sp;
     pf_synth_params_default(&sp);
     uint8_t *px = st == PF_OK ? malloc(sp.width * sp.height * 3) : NULL;
@@ -187,60 +156,17 @@ int cmd_train_reranker(int argc, char **argv)
         pf_image_free(gray);
     }
     free(px);
-    int rc = 0;
-    size_t positives = 0;
+    size_t positives = 0, n_sv = 0;
     for (size_t i = 0; i < s.n; i++)
         positives += s.y[i] > 0;
-    if (st != PF_OK) {
-        rc = cli_fail("train-reranker", "the peaks", st);
-    } else if (positives == 0 || positives == s.n) {
-        fprintf(stderr, "partfit train-reranker: the peaks hold only one class (%zu of %zu corners)\n", positives, s.n);
-        rc = 1;
-    } else {
+    if (st == PF_OK) {
         fprintf(stderr, "train-reranker: %zu peaks, %zu of them corners\n", s.n, positives);
-        /* libsvm's problem: sparse rows of the dense features (every one is kept). */
-        struct svm_node *nodes = malloc(s.n * (s.dim + 1) * sizeof *nodes);
-        struct svm_node **rows = malloc(s.n * sizeof *rows);
-        if (!nodes || !rows) {
-            rc = cli_fail("train-reranker", "training", PF_ERR_NOMEM);
-        } else {
-            for (size_t i = 0; i < s.n; i++) {
-                rows[i] = nodes + i * (s.dim + 1);
-                for (size_t j = 0; j < s.dim; j++)
-                    rows[i][j] = (struct svm_node){(int)j + 1, s.x[i * s.dim + j]};
-                rows[i][s.dim] = (struct svm_node){-1, 0};
-            }
-            struct svm_problem prob = {(int)s.n, s.y, rows};
-            struct svm_parameter par;
-            memset(&par, 0, sizeof par);
-            par.svm_type = C_SVC;
-            par.kernel_type = RBF;
-            par.gamma = gamma;
-            par.C = C;
-            par.cache_size = 500;
-            par.eps = 1e-3;
-            par.shrinking = 1;
-            /* Corners are about one peak in ten: weigh the classes alike. */
-            int labels[2] = {1, -1};
-            double weights[2] = {(double)(s.n - positives) / (double)positives, 1};
-            par.nr_weight = 2;
-            par.weight_label = labels;
-            par.weight = weights;
-            svm_set_print_string_function(quiet);
-            struct svm_model *m = svm_train(&prob, &par);
-            if (!m || svm_save_model(out, m) != 0) {
-                fprintf(stderr, "partfit train-reranker: cannot train or write %s\n", out);
-                rc = 1;
-            } else {
-                fprintf(stderr, "wrote %s (%d SVs)\n", out, svm_get_nr_sv(m));
-            }
-            svm_free_and_destroy_model(&m);
-        }
-        free(nodes);
-        free(rows);
+        st = pf_train_balanced_rbf(&s, C, gamma, out, &n_sv);
     }
-    free(s.x);
-    free(s.y);
+    int rc = st == PF_OK ? 0 : cli_fail("train-reranker", st == PF_ERR_IO ? out : "training", st);
+    if (rc == 0)
+        fprintf(stderr, "wrote %s (%zu SVs)\n", out, n_sv);
+    pf_sample_set_free(&s);
     pf_features_free(bank);
     pf_detector_free(det);
     return rc;

@@ -83,6 +83,16 @@ static enum pf_status set_reserve(pf_sample_set *set, size_t more)
     return PF_OK;
 }
 
+enum pf_status pf_sample_set_add(pf_sample_set *set, const float *x, double label)
+{
+    enum pf_status s = set_reserve(set, 1);
+    if (s != PF_OK)
+        return s;
+    memcpy(set->x + set->n * set->dim, x, set->dim * sizeof *x);
+    set->y[set->n++] = label;
+    return PF_OK;
+}
+
 static enum pf_status set_add(pf_sample_set *set, const pf_feature_map *map, size_t x, size_t y,
                               double label)
 {
@@ -411,6 +421,37 @@ static struct svm_parameter rbf_parameter(double C, double gamma)
     p.eps = 1e-3;
     p.shrinking = 1;
     return p;
+}
+
+enum pf_status pf_train_balanced_rbf(const pf_sample_set *set, double C, double gamma,
+                                     const char *model_path, size_t *n_sv)
+{
+    size_t positives = 0;
+    for (size_t i = 0; i < set->n; i++)
+        positives += set->y[i] > 0;
+    if (positives == 0 || positives == set->n || !(C > 0) || !(gamma > 0))
+        return PF_ERR_ARG;
+    problem p;
+    enum pf_status st = problem_make(set, NULL, set->n, &p);
+    if (st != PF_OK)
+        return st;
+    struct svm_parameter param = rbf_parameter(C, gamma);
+    int labels[2] = {1, -1};
+    double weights[2] = {(double)(set->n - positives) / (double)positives, 1};
+    param.nr_weight = 2;
+    param.weight_label = labels;
+    param.weight = weights;
+    svm_set_print_string_function(quiet);
+    struct svm_model *m = svm_train(&p.prob, &param);
+    if (!m)
+        st = PF_ERR_NOMEM;
+    else if (svm_save_model(model_path, m) != 0)
+        st = PF_ERR_IO;
+    if (m && n_sv)
+        *n_sv = (size_t)svm_get_nr_sv(m);
+    svm_free_and_destroy_model(&m);
+    problem_free(&p);
+    return st;
 }
 
 static double cv_error(const problem *p, const struct svm_parameter *param, int folds)

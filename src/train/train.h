@@ -51,6 +51,8 @@ void pf_sample_set_free(pf_sample_set *set);
 enum pf_status pf_sample_image(const pf_features *bank, const pf_corner_image *image,
                                const pf_corner_sampling *sampling, uint64_t image_seed,
                                pf_sample_set *set);
+/* Appends one vector (set->dim floats) with its label. */
+enum pf_status pf_sample_set_add(pf_sample_set *set, const float *x, double label);
 /* Writes a sample set in libsvm's text format ("label index:value ..."). */
 enum pf_status pf_sample_set_write_libsvm(const pf_sample_set *set, FILE *out);
 
@@ -84,6 +86,11 @@ enum pf_status pf_train_corners(const pf_features *bank, const pf_corner_image *
                                 size_t n_images, const pf_corner_training *training,
                                 const char *model_path, const char *prefilter_path,
                                 pf_corner_report *report);
+
+/* Trains a two-class RBF C-SVC (C, gamma) on a sample set, the classes weighed alike (label 1
+ * by the negatives' count over its own), and writes it to model_path; *n_sv its vectors. */
+enum pf_status pf_train_balanced_rbf(const pf_sample_set *set, double C, double gamma,
+                                     const char *model_path, size_t *n_sv);
 
 /* A reduced-set approximation with n_vectors vectors of a two-class RBF model (libsvm's), saved
  * as a libsvm model to out_path (see reduce.c). dim: the features' count. */
