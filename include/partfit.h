@@ -1183,6 +1183,18 @@ PF_API enum pf_status pf_detect(const pf_detector *detector, const pf_image_view
                                 const pf_detect_options *options, pf_detections **out);
 PF_API void pf_detections_free(pf_detections *detections);
 
+/* What pf_detect finds on one level, for tools that look at a level of their own (training,
+ * evaluation): the heatmap of a level image (pf_intensity's, resized) by the detector's corner
+ * SVM (its cascade unless options->cascade is 0) and the n strongest candidates in it, in
+ * level pixels, by the options' candidate threshold, spacing and step and the detector's
+ * border; not re-ranked. options NULL: the defaults. *heatmap (heatmap may be NULL) gets the
+ * heatmap, to free. */
+PF_API enum pf_status pf_detector_level_candidates(const pf_detector *detector,
+                                                   const pf_image *level,
+                                                   const pf_detect_options *options, size_t n,
+                                                   pf_candidate *out, size_t *n_out,
+                                                   pf_image **heatmap);
+
 #ifdef __cplusplus
 }
 #endif

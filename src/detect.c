@@ -957,6 +957,64 @@ enum pf_status pf_rerank_features(const pf_features *bank, const pf_image *level
     return st;
 }
 
+/* The heatmap and candidates of one level (see the header); options already checked. */
+static enum pf_status level_candidates(const pf_detector *d, const pf_image *level,
+                                       const pf_detect_options *options, size_t n,
+                                       pf_candidate *out, size_t *n_out, pf_image **heatmap,
+                                       pf_heatmap_stats *stats)
+{
+    pf_heatmap_params hp;
+    pf_heatmap_params_default(&hp);
+    hp.exact = options->exact;
+    hp.step = options->step;
+    if (options->cascade && d->prefilter) {
+        hp.prefilter = d->prefilter;
+        hp.prefilter_threshold = d->prefilter_threshold;
+    }
+    pf_image *heat = NULL;
+    enum pf_status st = pf_heatmap(d->bank, d->corner_svm, level, &hp, &heat, stats);
+    if (st == PF_OK) {
+        pf_candidate_params cp;
+        pf_candidate_params_default(&cp);
+        cp.threshold = options->candidate_threshold;
+        cp.max_candidates = n;
+        cp.min_distance = options->min_distance / (double)options->step;
+        cp.scale = (double)options->step;
+        /* Pixels near the edge see a patch largely outside the image: their margins are
+         * extrapolation (on synthetic and real images alike the heatmap's strongest false
+         * peaks lie within a pixel or two of the frame), and a corner right on the edge is
+         * rare (cut cubes lose it). */
+        cp.border = (BORDER + options->step - 1) / options->step;
+        st = pf_heatmap_candidates(heat, &cp, out, n, n_out);
+    }
+    if (st == PF_OK && heatmap)
+        *heatmap = heat;
+    else
+        pf_image_free(heat);
+    return st;
+}
+
+enum pf_status pf_detector_level_candidates(const pf_detector *d, const pf_image *level,
+                                            const pf_detect_options *options, size_t n,
+                                            pf_candidate *out, size_t *n_out, pf_image **heatmap)
+{
+    if (heatmap)
+        *heatmap = NULL;
+    if (!d || !level || !n_out || (n && !out))
+        return PF_ERR_NULL;
+    *n_out = 0;
+    pf_detect_options defaults;
+    if (!options) {
+        pf_detect_options_default(&defaults);
+        options = &defaults;
+    }
+    enum pf_status st = check_options(options);
+    if (st != PF_OK)
+        return st;
+    pf_heatmap_stats hs;
+    return level_candidates(d, level, options, n, out, n_out, heatmap, &hs);
+}
+
 typedef struct ranked {
     pf_candidate c;
     size_t rank; /* before re-ranking: ties keep that order */
@@ -1025,19 +1083,14 @@ static void run_level(const level_inputs *in, level_job *job)
     if (st == PF_OK && (job->w != gray->width || job->h != gray->height))
         st = pf_image_resize(gray, job->w, job->h, &level);
     const pf_image *img = level ? level : gray;
+    double t1 = pf__now_ms();
+    size_t n_cand = 0;
     if (st == PF_OK) {
-        pf_heatmap_params hp;
-        pf_heatmap_params_default(&hp);
-        hp.exact = options->exact;
-        hp.step = options->step;
-        if (options->cascade && d->prefilter) {
-            hp.prefilter = d->prefilter;
-            hp.prefilter_threshold = d->prefilter_threshold;
-        }
         pf_heatmap_stats hs;
-        st = pf_heatmap(d->bank, d->corner_svm, img, &hp, &job->heat, &hs);
+        st = level_candidates(d, img, options, n_pool, job->cand, &n_cand, &job->heat, &hs);
         job->timing.features_ms += hs.features_ms;
         job->timing.svm_ms += hs.svm_ms + hs.prefilter_ms;
+        job->timing.candidates_ms += pf__now_ms() - t1 - hs.features_ms - hs.svm_ms - hs.prefilter_ms;
         job->done = 1;
     }
     /* The level's gradient, for the edge support of what the search proposes and to refine
@@ -1048,24 +1101,7 @@ static void run_level(const level_inputs *in, level_job *job)
         if (st == PF_OK)
             grad_mean = mean_magnitude(gx, gy);
     }
-    double t1 = pf__now_ms();
-    size_t n_cand = 0;
-    if (st == PF_OK) {
-        pf_candidate_params cp;
-        pf_candidate_params_default(&cp);
-        cp.threshold = options->candidate_threshold;
-        cp.max_candidates = n_pool;
-        cp.min_distance = options->min_distance / (double)options->step;
-        cp.scale = (double)options->step;
-        /* Pixels near the edge see a patch largely outside the image: their margins are
-         * extrapolation (on synthetic and real images alike the heatmap's strongest false
-         * peaks lie within a pixel or two of the frame), and a corner right on the edge is
-         * rare (cut cubes lose it). */
-        cp.border = (BORDER + options->step - 1) / options->step;
-        st = pf_heatmap_candidates(job->heat, &cp, job->cand, n_pool, &n_cand);
-    }
     double t2 = pf__now_ms();
-    job->timing.candidates_ms += t2 - t1;
     if (st == PF_OK && d->reranker) {
         st = rerank(d, img, job->cand, &n_cand, n_level);
         job->timing.svm_ms += pf__now_ms() - t2;

@@ -480,6 +480,57 @@ static void test_levels_on_threads(void **state)
     pf_detector_free(d);
 }
 
+/* pf_detector_level_candidates() gives what pf_detect finds on a level: on an image that is
+ * itself the one level (sizes chosen so), the same candidates; and bad arguments refused. */
+static void test_level_candidates(void **state)
+{
+    (void)state;
+    pf_detector *d = load_default();
+    pf_synth_params sp;
+    pf_synth_params_default(&sp);
+    sp.width = 320;
+    sp.height = 240;
+    uint8_t *px = malloc(sp.width * sp.height * 3);
+    pf_synth_truth truth;
+    assert_int_equal(pf_synth_render(&sp, 77, PF_RGB8, px, sp.width * 3, &truth), PF_OK);
+    pf_image_view v = {px, sp.width, sp.height, sp.width * 3, PF_RGB8};
+    pf_detect_options o;
+    pf_detect_options_default(&o);
+    o.min_size = o.max_size = 80.0 / 240; /* one level, at scale 1 */
+    pf_detections *r;
+    assert_int_equal(pf_detect(d, &v, &o, &r), PF_OK);
+    assert_int_equal(r->n_levels, 1);
+    pf_image *gray, *heat = NULL;
+    assert_int_equal(pf_intensity(&v, &gray), PF_OK);
+    size_t n = o.max_candidates + o.extra_candidates, got = 99;
+    pf_candidate c[64];
+    assert_int_equal(pf_detector_level_candidates(d, gray, &o, n, c, &got, &heat), PF_OK);
+    assert_true(got > 0 && got <= n);
+    assert_int_equal(got, r->n_candidates);
+    for (size_t k = 0; k < got; k++) {
+        assert_true(fabs(c[k].x - r->candidates[k].x) < 1e-9 && fabs(c[k].y - r->candidates[k].y) < 1e-9);
+        assert_true(c[k].confidence == r->candidates[k].confidence);
+        assert_true(c[k].confidence >= o.candidate_threshold);
+        if (k > 0)
+            assert_true(c[k].confidence <= c[k - 1].confidence);
+    }
+    assert_non_null(heat);
+    assert_int_equal(heat->width, (sp.width + o.step - 1) / o.step);
+    pf_image_free(heat);
+    assert_int_equal(pf_detector_level_candidates(d, gray, NULL, n, c, &got, NULL), PF_OK);
+    assert_int_equal(pf_detector_level_candidates(NULL, gray, &o, n, c, &got, NULL), PF_ERR_NULL);
+    assert_int_equal(pf_detector_level_candidates(d, NULL, &o, n, c, &got, NULL), PF_ERR_NULL);
+    assert_int_equal(pf_detector_level_candidates(d, gray, &o, n, NULL, &got, NULL), PF_ERR_NULL);
+    heat = (pf_image *)(void *)c;
+    o.step = 0;
+    assert_int_equal(pf_detector_level_candidates(d, gray, &o, n, c, &got, &heat), PF_ERR_ARG);
+    assert_null(heat);
+    pf_detections_free(r);
+    pf_image_free(gray);
+    free(px);
+    pf_detector_free(d);
+}
+
 /* ---- the re-ranker ---------------------------------------------------------------------- */
 
 /* A small two-class RBF model over the re-ranker's 2 x 277 features: support vectors on both
@@ -727,6 +778,7 @@ int main(void)
         cmocka_unit_test(test_level_test_options),
         cmocka_unit_test(test_threads_share_a_detector),
         cmocka_unit_test(test_levels_on_threads),
+        cmocka_unit_test(test_level_candidates),
         cmocka_unit_test(test_reranker),
         cmocka_unit_test(test_detect_bad_input),
     };

@@ -28,7 +28,9 @@ static const char usage_text[] =
 
 /* The peaks of one cube's level, labelled, into s. The heatmap and candidates as pf_detect
  * makes them on a level (its defaults: step, cascade, candidate threshold, spacing, border). */
-static enum pf_status cube_samples(const pf_detector_desc *desc, const pf_features *bank,
+/* The peaks of one cube's level, labelled, into s: the level's candidates as pf_detect finds
+ * them (its defaults). */
+static enum pf_status cube_samples(const pf_detector *det, double train_size, const pf_features *bank,
                                    const pf_image *gray, const pf_synth_object *ob, size_t pool,
                                    double context, pf_sample_set *s)
 {
@@ -39,41 +41,22 @@ static enum pf_status cube_samples(const pf_detector_desc *desc, const pf_featur
         for (int b = a + 1; b < 7; b++)
             size = fmax(size, hypot(ob->corners[a][0] - ob->corners[b][0], ob->corners[a][1] - ob->corners[b][1]));
     }
-    double scale = desc->train_size / size;
+    double scale = train_size / size;
     if (n_visible < 5 || !(scale <= 4))
         return PF_OK; /* the detector enlarges at most 4 times */
     size_t w = (size_t)lround((double)gray->width * scale), h = (size_t)lround((double)gray->height * scale);
     if (w < 16 || h < 16)
         return PF_OK;
-    pf_detect_options opt;
-    pf_detect_options_default(&opt);
-    pf_image *level = NULL, *heat = NULL;
+    pf_image *level = NULL;
     pf_candidate *c = malloc(pool * sizeof *c);
     float *x = malloc(pool * s->dim * sizeof *x);
     enum pf_status st = c && x ? pf_image_resize(gray, w, h, &level) : PF_ERR_NOMEM;
-    if (st == PF_OK) {
-        pf_heatmap_params hp;
-        pf_heatmap_params_default(&hp);
-        hp.step = opt.step;
-        hp.prefilter = desc->prefilter;
-        hp.prefilter_threshold = desc->prefilter_threshold;
-        pf_heatmap_stats hs;
-        st = pf_heatmap(bank, desc->corner_svm, level, &hp, &heat, &hs);
-    }
     size_t nc = 0;
-    if (st == PF_OK) {
-        pf_candidate_params cp;
-        pf_candidate_params_default(&cp);
-        cp.threshold = opt.candidate_threshold;
-        cp.max_candidates = pool;
-        cp.min_distance = opt.min_distance / (double)opt.step;
-        cp.scale = (double)opt.step;
-        cp.border = (4 + opt.step - 1) / opt.step; /* pf_detect's border of 4 level pixels */
-        st = pf_heatmap_candidates(heat, &cp, c, pool, &nc);
-    }
+    if (st == PF_OK)
+        st = pf_detector_level_candidates(det, level, NULL, pool, c, &nc, NULL);
     if (st == PF_OK)
         st = pf_rerank_features(bank, level, context, c, nc, x, pool * s->dim);
-    double tolerance = 0.06 * desc->train_size;
+    double tolerance = 0.06 * train_size;
     for (size_t k = 0; k < nc && st == PF_OK; k++) {
         double y = -1;
         for (int j = 0; j < 7; j++) {
@@ -83,7 +66,6 @@ static enum pf_status cube_samples(const pf_detector_desc *desc, const pf_featur
         }
         st = pf_sample_set_add(s, x + k * s->dim, y);
     }
-    pf_image_free(heat);
     pf_image_free(level);
     free(c);
     free(x);
@@ -152,7 +134,7 @@ int cmd_train_reranker(int argc, char **argv)
             st = pf_intensity(&view, &gray);
         for (size_t o = 0; o < truth.n_objects && st == PF_OK; o++)
             if (truth.objects[o].is_cube)
-                st = cube_samples(&desc, bank, gray, &truth.objects[o], pool, context, &s);
+                st = cube_samples(det, desc.train_size, bank, gray, &truth.objects[o], pool, context, &s);
         pf_image_free(gray);
     }
     free(px);

@@ -21,6 +21,7 @@
 #include "real_photos.h"
 
 struct Setup {
+    const pf_detector *det;
     pf_detector_desc desc;
     pf_features *bank;
     pf_detect_options opt;
@@ -86,33 +87,18 @@ static int cube(const Setup &s, const pf_image *gray, const double (*corners)[2]
     pf_image *level = NULL, *heat = NULL;
     if (pf_image_resize(gray, w, h, &level) != PF_OK)
         return 1;
-    pf_heatmap_params hp;
-    pf_heatmap_params_default(&hp);
-    hp.step = s.opt.step;
-    hp.prefilter = s.desc.prefilter;
-    hp.prefilter_threshold = s.desc.prefilter_threshold;
-    pf_heatmap_stats hs;
-    if (pf_heatmap(s.bank, s.desc.corner_svm, level, &hp, &heat, &hs) != PF_OK)
+    // Every peak of the level, strongest first (where the corners not found rank), and of them
+    // the detector's candidates: the first s.k that pass its candidate threshold.
+    pf_detect_options every = s.opt;
+    every.candidate_threshold = -INFINITY;
+    size_t n_peaks = 0, cap = (size_t)w * h;
+    std::vector<pf_candidate> peaks(cap), c;
+    if (pf_detector_level_candidates(s.det, level, &every, cap, peaks.data(), &n_peaks, &heat) != PF_OK)
         return 1;
-    pf_candidate_params cp;
-    pf_candidate_params_default(&cp);
-    cp.threshold = s.opt.candidate_threshold;
-    cp.max_candidates = s.k;
-    cp.min_distance = s.opt.min_distance / (double)s.opt.step;
-    cp.scale = (double)s.opt.step;
-    cp.border = (4 + s.opt.step - 1) / s.opt.step; // the detector's border of 4 level pixels
-    std::vector<pf_candidate> c(s.k);
-    size_t nc = 0;
-    if (pf_heatmap_candidates(heat, &cp, c.data(), s.k, &nc) != PF_OK)
-        return 1;
-    // Every peak of the level, strongest first: where the corners not found rank.
-    std::vector<pf_candidate> peaks(heat->width * heat->height);
-    size_t n_peaks = 0;
-    pf_candidate_params all = cp;
-    all.max_candidates = peaks.size();
-    all.threshold = -INFINITY;
-    if (pf_heatmap_candidates(heat, &all, peaks.data(), peaks.size(), &n_peaks) != PF_OK)
-        return 1;
+    for (size_t k = 0; k < n_peaks && c.size() < s.k; k++)
+        if (peaks[k].confidence >= s.opt.candidate_threshold)
+            c.push_back(peaks[k]);
+    size_t nc = c.size();
     double at[7][2], found_at[7][2], label_margin[7], found_margin[7];
     unsigned char found[7];
     int n_found = 0, n_seeds = 0;
@@ -222,6 +208,7 @@ int main(int argc, char **argv)
         return 1;
     }
     Setup s;
+    s.det = det;
     pf_detector_describe(det, &s.desc);
     if (pf_features_new(&s.desc.features, &s.bank) != PF_OK)
         return 1;
