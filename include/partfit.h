@@ -1051,7 +1051,9 @@ PF_API double pf_search_count(size_t m, size_t n, size_t max_missing);
  * by their descriptor on the level and on the level rerank_context times coarser (2 x dim
  * features, the level's first), and the candidates are then the best by that score, with
  * confidence rerank_scale x its decision value + rerank_offset (the scale of the corner SVM's
- * margins, which the threshold is set for).
+ * margins, which the threshold is set for). Loading checks that the re-ranker is a two-class
+ * model with label 1 over 2 x dim features that uses some of the second descriptor's
+ * (PF_ERR_MISMATCH).
  */
 typedef struct pf_detector pf_detector;
 

@@ -91,7 +91,11 @@ static enum pf_status check_detector(pf_detector *d)
             !(d->rerank_context >= 1.05 && d->rerank_context <= 4) ||
             !(d->rerank_scale > 0) || !isfinite(d->rerank_scale) || !isfinite(d->rerank_offset))
             return PF_ERR_ARG;
-        if (!fits_bank(d->reranker, 2 * dim, 0))
+        /* Its features are two descriptors: a model that uses none of the second (the corner
+         * SVM given by mistake, say) was not trained on them. */
+        pf_svm_info info;
+        pf_svm_get_info(d->reranker, &info);
+        if (!fits_bank(d->reranker, 2 * dim, 0) || info.dim <= dim)
             return PF_ERR_MISMATCH;
     }
     return PF_OK;

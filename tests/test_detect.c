@@ -626,6 +626,7 @@ static void test_reranker(void **state)
     pf_svm_model *wide = small_reranker(555, "1 -1"), *unlabelled = small_reranker(554, "2 -1");
     with_reranker(base, wide, 60, 1.6, 1, 0, PF_ERR_MISMATCH);
     with_reranker(base, unlabelled, 60, 1.6, 1, 0, PF_ERR_MISMATCH);
+    with_reranker(base, bd.corner_svm, 60, 1.6, 1, 0, PF_ERR_MISMATCH); /* one descriptor only */
     with_reranker(base, r, 0, 1.6, 1, 0, PF_ERR_ARG);
     with_reranker(base, r, PF_DETECTOR_MAX_RERANK_POOL + 1, 1.6, 1, 0, PF_ERR_ARG);
     with_reranker(base, r, 60, 1.0, 1, 0, PF_ERR_ARG);
