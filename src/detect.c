@@ -580,6 +580,17 @@ static enum pf_status check_options(const pf_detect_options *o)
     return PF_OK;
 }
 
+/* The caller's options, or the defaults (into *storage) when NULL, checked. */
+static enum pf_status options_or_defaults(const pf_detect_options **options,
+                                          pf_detect_options *storage)
+{
+    if (!*options) {
+        pf_detect_options_default(storage);
+        *options = storage;
+    }
+    return check_options(*options);
+}
+
 /* An object's bounding box of its points. */
 static void object_box(const pf_object *o, double box[4])
 {
@@ -1008,11 +1019,7 @@ enum pf_status pf_detector_level_candidates(const pf_detector *d, const pf_image
         return PF_ERR_NULL;
     *n_out = 0;
     pf_detect_options defaults;
-    if (!options) {
-        pf_detect_options_default(&defaults);
-        options = &defaults;
-    }
-    enum pf_status st = check_options(options);
+    enum pf_status st = options_or_defaults(&options, &defaults);
     if (st != PF_OK)
         return st;
     pf_heatmap_stats hs;
@@ -1105,13 +1112,13 @@ static void run_level(const level_inputs *in, level_job *job)
         if (st == PF_OK)
             grad_mean = mean_magnitude(gx, gy);
     }
-    double t2 = pf__now_ms();
     if (st == PF_OK && d->reranker) {
+        double t_rerank = pf__now_ms();
         st = rerank(d, img, job->cand, &n_cand, n_level);
-        job->timing.svm_ms += pf__now_ms() - t2;
+        job->timing.svm_ms += pf__now_ms() - t_rerank;
     }
     pf_image_free(level);
-    t2 = pf__now_ms();
+    double t2 = pf__now_ms();
     size_t cap_objects = 0;
     for (size_t s = 0; s < d->n_shapes && st == PF_OK; s++) {
         pf_search_params sp;
@@ -1242,11 +1249,7 @@ enum pf_status pf_detect(const pf_detector *d, const pf_image_view *view,
     if (!d || !view)
         return PF_ERR_NULL;
     pf_detect_options defaults;
-    if (!options) {
-        pf_detect_options_default(&defaults);
-        options = &defaults;
-    }
-    enum pf_status st = check_options(options);
+    enum pf_status st = options_or_defaults(&options, &defaults);
     if (st != PF_OK)
         return st;
     const double t_start = pf__now_ms();
