@@ -70,6 +70,13 @@ int cli_fail(const char *cmd, const char *what, enum pf_status status);
 /* Parses "X,Y" into two size_t values. 0 on success. */
 int cli_parse_xy(const char *text, size_t *x, size_t *y);
 
+/* The scale at which a cube (its 7 corners, which are in view) measures train_size, its
+ * longest corner distance, as the detector's nearest level shows it; 0 when fewer than 5
+ * corners are in view, when that would enlarge the image more than 4 times (the detector does
+ * not) or make the level smaller than 16 pixels. For the tools that study one cube's level. */
+double cli_cube_level_scale(const double (*corners)[2], const unsigned char *visible,
+                            double train_size, size_t width, size_t height);
+
 #ifdef __cplusplus
 }
 #endif

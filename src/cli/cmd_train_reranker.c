@@ -26,27 +26,16 @@ static const char usage_text[] =
     "  --C C --gamma G     the SVM's parameters (default 4 and 1)\n"
     "  --out FILE          the model (default rerank.model)\n";
 
-/* The peaks of one cube's level, labelled, into s. The heatmap and candidates as pf_detect
- * makes them on a level (its defaults: step, cascade, candidate threshold, spacing, border). */
 /* The peaks of one cube's level, labelled, into s: the level's candidates as pf_detect finds
  * them (its defaults). */
 static enum pf_status cube_samples(const pf_detector *det, double train_size, const pf_features *bank,
                                    const pf_image *gray, const pf_synth_object *ob, size_t pool,
                                    double context, pf_sample_set *s)
 {
-    int n_visible = 0;
-    double size = 0;
-    for (int a = 0; a < 7; a++) {
-        n_visible += ob->visible[a] != 0;
-        for (int b = a + 1; b < 7; b++)
-            size = fmax(size, hypot(ob->corners[a][0] - ob->corners[b][0], ob->corners[a][1] - ob->corners[b][1]));
-    }
-    double scale = train_size / size;
-    if (n_visible < 5 || !(scale <= 4))
-        return PF_OK; /* the detector enlarges at most 4 times */
-    size_t w = (size_t)lround((double)gray->width * scale), h = (size_t)lround((double)gray->height * scale);
-    if (w < 16 || h < 16)
+    double scale = cli_cube_level_scale(ob->corners, ob->visible, train_size, gray->width, gray->height);
+    if (scale == 0)
         return PF_OK;
+    size_t w = (size_t)lround((double)gray->width * scale), h = (size_t)lround((double)gray->height * scale);
     pf_image *level = NULL;
     pf_candidate *c = malloc(pool * sizeof *c);
     float *x = malloc(pool * s->dim * sizeof *x);

@@ -71,19 +71,13 @@ static double objective(const pf_shape *shape, const double (*pts)[2], const uns
 static int cube(const Setup &s, const pf_image *gray, const double (*corners)[2],
                 const unsigned char *visible, Tally &t)
 {
-    int n_visible = 0;
-    double size = 0;
-    for (int a = 0; a < 7; a++) {
-        n_visible += visible[a] != 0;
-        for (int b = a + 1; b < 7; b++)
-            size = std::max(size, std::hypot(corners[a][0] - corners[b][0], corners[a][1] - corners[b][1]));
-    }
-    double scale = s.desc.train_size / size;
-    if (n_visible < 5 || scale > 4)
-        return 0; // the detector enlarges at most 4 times
-    size_t w = (size_t)std::lround((double)gray->width * scale), h = (size_t)std::lround((double)gray->height * scale);
-    if (w < 16 || h < 16)
+    double scale = cli_cube_level_scale(corners, visible, s.desc.train_size, gray->width, gray->height);
+    if (scale == 0)
         return 0;
+    int n_visible = 0;
+    for (int a = 0; a < 7; a++)
+        n_visible += visible[a] != 0;
+    size_t w = (size_t)std::lround((double)gray->width * scale), h = (size_t)std::lround((double)gray->height * scale);
     pf_image *level = NULL, *heat = NULL;
     if (pf_image_resize(gray, w, h, &level) != PF_OK)
         return 1;
