@@ -277,9 +277,16 @@ corner-models: $(TOOL)
 	$(TOOL) reduce-svm --model $(MODEL_WORK)/corner-full.model --vectors 300 --out models/corner.model
 	$(TOOL) reduce-svm --model $(MODEL_WORK)/corner-full.model --vectors 30 --out models/corner-prefilter.model
 
+# The part-type SVM of the candidates (README, "Part types"): libsvm on the corners among the
+# 60 strongest peaks of 600 rendered scenes (seeds 400000-400599, used nowhere else), typed by
+# the cube model's points. A few minutes; needs the corner SVM's bundle to find the peaks.
+types: $(TOOL)
+	$(TOOL) train-types --model models/cube.pfd --synth 600 --out models/types.model
+
 bundle: $(TOOL)
 	$(TOOL) bundle --corner-svm models/corner.model --prefilter models/corner-prefilter.model \
-	  --prefilter-threshold -0.5 --threshold 12 --shape models/cube3d.shape --out models/cube.pfd
+	  --prefilter-threshold -0.5 --threshold 10 --shape models/cube3d.shape \
+	  --types models/types.model --type-margin 0.5 --out models/cube.pfd
 
 # The default bundle with a re-ranker of each level's 60 strongest peaks (README, "The
 # re-ranker"), trained on 150 rendered scenes (seeds 300000-300149, used nowhere else). About a
@@ -292,7 +299,7 @@ reranker: $(TOOL)
 	  --prefilter-threshold -0.5 --threshold 12 --shape models/cube3d.shape \
 	  --reranker $(MODEL_WORK)/rerank.model --rerank-offset 0.7 --out $(RERANK_BUNDLE)
 
-.PHONY: corner-models bundle reranker
+.PHONY: corner-models types bundle reranker
 
 # ---- shape models --------------------------------------------------------------------------
 

@@ -219,6 +219,12 @@ typedef struct pf_candidate {
     int type;          /* part type for multi-class detectors; -1 = any model point */
 } pf_candidate;
 
+/* The descriptors of n candidates of the map's image, each at its nearest pixel (clamped to
+ * the image): out[i * dim + j], out_len >= n * dim floats. Positions must be finite
+ * (PF_ERR_ARG). What a detector's part-type SVM classifies, and is trained on. */
+PF_API enum pf_status pf_feature_map_at_points(const pf_feature_map *map, const pf_candidate *c,
+                                               size_t n, float *out, size_t out_len);
+
 /* ---- annotations ------------------------------------------------------------------------- */
 
 /*
@@ -1071,6 +1077,13 @@ typedef struct pf_detector_desc {
     size_t rerank_pool;             /* peaks re-ranked, 1..PF_DETECTOR_MAX_RERANK_POOL */
     double rerank_context;          /* the coarser descriptor's scale ratio, 1.05..4 */
     double rerank_scale, rerank_offset; /* confidence = scale x decision + offset; scale > 0 */
+    const pf_svm_model *type_svm;   /* may be NULL: a classifier of a candidate's descriptor
+                                       (pf_feature_map_at_points on its level) into part types,
+                                       its labels the types of the shape models' points (each
+                                       used by some point); fast mode. A candidate takes the
+                                       class that wins each of its pairwise decisions by more
+                                       than type_margin, else type -1 (any point) */
+    double type_margin;             /* >= 0 */
     size_t n_shapes;                /* 1..PF_DETECTOR_MAX_SHAPES */
     const pf_shape *shapes[PF_DETECTOR_MAX_SHAPES];
 } pf_detector_desc;
@@ -1099,10 +1112,12 @@ typedef struct pf_detect_options {
     double min_size, max_size;  /* object sizes searched, over the shorter side; default 0.2, 0.9 */
     double level_ratio;         /* scale ratio between pyramid levels, > 1; default 1.6 */
     size_t max_candidates;      /* K, candidates a level that may seed an object (the search's
-                                   seed_candidates); default 12 (the search grows with about K^4) */
+                                   seed_candidates); default 18 (the search grows with about K^4;
+                                   chosen for a bundle with a part-type SVM, which makes it
+                                   several times cheaper: without one, 12 costs about as much) */
     size_t extra_candidates;    /* weaker candidates a level that may complete an object but not
                                    seed one (the search grows about linearly with them);
-                                   default 18 */
+                                   default 20 */
     size_t seed_members;        /* how many of an object's seed corners must be among the K
                                    (the search's seed_members): 0 (default) all of them, 3 for
                                    the 3D cube finds objects whose fourth seed corner ranks
@@ -1117,6 +1132,8 @@ typedef struct pf_detect_options {
                                    refined to sub-pixel positions on it) */
     int cascade;                /* 1 (default): the prefilter cascade; 0: the full heatmap */
     int exact;                  /* 1: exact-mode SVM (slow); default 0 */
+    int part_types;             /* 1 (default): candidates take part types from the bundle's
+                                   type SVM, if it has one; 0: every candidate any type */
     int keep_heatmap;           /* 1: return the heatmap of the level of the best object */
     double min_rigidity;        /* 3D cube models: the least rigidity of a reported object's
                                    fitted camera, in [0, 1] (1: a weak-perspective view of a

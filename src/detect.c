@@ -43,6 +43,9 @@ struct pf_detector {
     pf_svm_model *reranker;
     size_t rerank_pool;
     double rerank_context, rerank_scale, rerank_offset;
+    /* The part-type SVM of the candidates (may be NULL): see pf_detector_desc. */
+    pf_svm_model *type_svm;
+    double type_margin;
     size_t n_shapes;
     pf_shape *shapes[PF_DETECTOR_MAX_SHAPES];
 };
@@ -55,6 +58,7 @@ void pf_detector_free(pf_detector *d)
     pf_svm_free(d->corner_svm);
     pf_svm_free(d->prefilter);
     pf_svm_free(d->reranker);
+    pf_svm_free(d->type_svm);
     for (size_t i = 0; i < d->n_shapes; i++)
         pf_shape_free(d->shapes[i]);
     free(d);
@@ -70,6 +74,30 @@ static int fits_bank(const pf_svm_model *m, size_t dim, int linear_ok)
     return (info.svm_type == PF_SVM_C_SVC || info.svm_type == PF_SVM_NU_SVC) &&
            info.nr_class == 2 && has_part && info.dim <= dim && !m->has_index0 &&
            (info.fast_available || (linear_ok && info.kernel == PF_SVM_LINEAR));
+}
+
+/* Whether the type SVM can type the candidates: a classifier of the bank's descriptors in fast
+ * mode whose every label is the part type of some point of some shape model (a type no point
+ * has would leave its candidates unusable; the corner SVM, labels 1 and -1, fails here). */
+static int fits_types(const pf_detector *d, size_t dim)
+{
+    pf_svm_info info;
+    pf_svm_get_info(d->type_svm, &info);
+    if ((info.svm_type != PF_SVM_C_SVC && info.svm_type != PF_SVM_NU_SVC) || !info.labels ||
+        info.nr_class < 2 || info.dim > dim || d->type_svm->has_index0 || !info.fast_available)
+        return 0;
+    for (size_t k = 0; k < info.nr_class; k++) {
+        int used = 0;
+        for (size_t s = 0; s < d->n_shapes && !used; s++) {
+            pf_shape_desc sd;
+            pf_shape_describe(d->shapes[s], &sd);
+            for (size_t j = 0; j < sd.n_points; j++)
+                used |= sd.type[j] >= 0 && sd.type[j] == info.labels[k];
+        }
+        if (!used)
+            return 0;
+    }
+    return 1;
 }
 
 /* The checks every way of making a detector shares, once its parts are in place. */
@@ -96,6 +124,12 @@ static enum pf_status check_detector(pf_detector *d)
         pf_svm_info info;
         pf_svm_get_info(d->reranker, &info);
         if (!fits_bank(d->reranker, 2 * dim, 0) || info.dim <= dim)
+            return PF_ERR_MISMATCH;
+    }
+    if (d->type_svm) {
+        if (!(d->type_margin >= 0) || !isfinite(d->type_margin))
+            return PF_ERR_ARG;
+        if (!fits_types(d, dim))
             return PF_ERR_MISMATCH;
     }
     return PF_OK;
@@ -160,6 +194,10 @@ enum pf_status pf_detector_new(const pf_detector_desc *desc, pf_detector **out)
         d->rerank_scale = desc->rerank_scale;
         d->rerank_offset = desc->rerank_offset;
     }
+    if (st == PF_OK && desc->type_svm) {
+        st = copy_svm(desc->type_svm, &d->type_svm);
+        d->type_margin = desc->type_margin;
+    }
     for (size_t i = 0; i < desc->n_shapes && st == PF_OK; i++) {
         if (!desc->shapes[i]) {
             st = PF_ERR_NULL;
@@ -194,6 +232,8 @@ enum pf_status pf_detector_describe(const pf_detector *d, pf_detector_desc *out)
     out->rerank_context = d->rerank_context;
     out->rerank_scale = d->rerank_scale;
     out->rerank_offset = d->rerank_offset;
+    out->type_svm = d->type_svm;
+    out->type_margin = d->type_margin;
     out->n_shapes = d->n_shapes;
     for (size_t i = 0; i < d->n_shapes; i++)
         out->shapes[i] = d->shapes[i];
@@ -287,7 +327,8 @@ static enum pf_status parse_bundle(const char *data, size_t size, pf_detector *d
         buf[len - 1] = '\0';
     if (strcmp(buf, MAGIC) != 0)
         return PF_ERR_FORMAT;
-    int have_features = 0, have_size = 0, have_pre = 0, have_threshold = 0, have_rerank = 0, ended = 0;
+    int have_features = 0, have_size = 0, have_pre = 0, have_threshold = 0, have_rerank = 0, have_types = 0;
+    int ended = 0;
     while (!ended && read_line(&r, &line, &len)) {
         if (copy_line(line, len, buf, sizeof buf) != 0)
             return PF_ERR_PARSE;
@@ -327,6 +368,10 @@ static enum pf_status parse_bundle(const char *data, size_t size, pf_detector *d
                 return PF_ERR_PARSE;
             d->rerank_pool = (size_t)pool;
             have_rerank = 1;
+        } else if (!strcmp(tok[0], "types") && n == 2 && !have_types) {
+            if (parse_number(tok[1], &d->type_margin))
+                return PF_ERR_PARSE;
+            have_types = 1;
         } else if (!strcmp(tok[0], "threshold") && n == 2 && !have_threshold) {
             if (parse_number(tok[1], &d->threshold))
                 return PF_ERR_PARSE;
@@ -352,6 +397,8 @@ static enum pf_status parse_bundle(const char *data, size_t size, pf_detector *d
                 st = pf_svm_load_buffer(body, body_len, &d->prefilter);
             } else if (!strcmp(tok[1], "rerank_svm") && !d->reranker) {
                 st = pf_svm_load_buffer(body, body_len, &d->reranker);
+            } else if (!strcmp(tok[1], "type_svm") && !d->type_svm) {
+                st = pf_svm_load_buffer(body, body_len, &d->type_svm);
             } else if (!strcmp(tok[1], "shape") && d->n_shapes < PF_DETECTOR_MAX_SHAPES) {
                 st = pf_shape_load_buffer(body, body_len, &d->shapes[d->n_shapes]);
                 if (st == PF_OK)
@@ -369,7 +416,7 @@ static enum pf_status parse_bundle(const char *data, size_t size, pf_detector *d
     }
     /* Everything required, and nothing after the end but blank space. */
     if (!ended || !have_features || !have_size || !d->corner_svm || d->n_shapes == 0 ||
-        (d->prefilter && !have_pre) || !d->reranker != !have_rerank)
+        (d->prefilter && !have_pre) || !d->reranker != !have_rerank || !d->type_svm != !have_types)
         return PF_ERR_PARSE;
     for (; r.p < r.end; r.p++)
         if (*r.p != '\n' && *r.p != ' ' && *r.p != '\t' && *r.p != '\r')
@@ -434,22 +481,26 @@ static enum pf_status write_bundle(const pf_detector *d, char *buf, size_t *len)
     if (n >= 0 && (size_t)n < sizeof head && d->reranker)
         n += snprintf(head + n, sizeof head - (size_t)n, "rerank %zu %.17g %.17g %.17g\n",
                       d->rerank_pool, d->rerank_context, d->rerank_scale, d->rerank_offset);
+    if (n >= 0 && (size_t)n < sizeof head && d->type_svm)
+        n += snprintf(head + n, sizeof head - (size_t)n, "types %.17g\n", d->type_margin);
     if (n < 0 || (size_t)n >= sizeof head)
         return PF_ERR_ARG;
     if (buf)
         memcpy(buf, head, (size_t)n);
     pos += (size_t)n;
-    static const char *const svm_sections[3] = {"corner_svm", "prefilter_svm", "rerank_svm"};
-    for (size_t part = 0; part < 3 + d->n_shapes; part++) {
-        const pf_svm_model *m = part == 0 ? d->corner_svm : part == 1 ? d->prefilter
-                                : part == 2 ? d->reranker : NULL;
-        if ((part == 1 || part == 2) && !m)
+    enum { N_SVMS = 4 };
+    static const char *const svm_sections[N_SVMS] = {"corner_svm", "prefilter_svm", "rerank_svm",
+                                                     "type_svm"};
+    const pf_svm_model *const svms[N_SVMS] = {d->corner_svm, d->prefilter, d->reranker, d->type_svm};
+    for (size_t part = 0; part < N_SVMS + d->n_shapes; part++) {
+        const pf_svm_model *m = part < N_SVMS ? svms[part] : NULL;
+        if (part > 0 && part < N_SVMS && !m)
             continue;
         size_t body = 0, written;
-        enum pf_status st = m ? pf_svm_save_size(m, &body) : pf_shape_text_size(d->shapes[part - 3], &body);
+        enum pf_status st = m ? pf_svm_save_size(m, &body) : pf_shape_text_size(d->shapes[part - N_SVMS], &body);
         if (st != PF_OK)
             return st;
-        if (part < 3)
+        if (part < N_SVMS)
             n = snprintf(head, sizeof head, "section %s %zu\n", svm_sections[part], body);
         else
             n = snprintf(head, sizeof head, "section shape %zu\n", body);
@@ -464,7 +515,7 @@ static enum pf_status write_bundle(const pf_detector *d, char *buf, size_t *len)
                 char *tmp = malloc(body + 1);
                 if (!tmp)
                     return PF_ERR_NOMEM;
-                st = pf_shape_text(d->shapes[part - 3], tmp, body + 1, &written);
+                st = pf_shape_text(d->shapes[part - N_SVMS], tmp, body + 1, &written);
                 memcpy(buf + pos, tmp, body);
                 free(tmp);
             }
@@ -532,8 +583,8 @@ void pf_detect_options_default(pf_detect_options *o)
     o->min_size = 0.2;
     o->max_size = 0.9;
     o->level_ratio = 1.6;
-    o->max_candidates = 12;
-    o->extra_candidates = 18;
+    o->max_candidates = 18;
+    o->extra_candidates = 20;
     o->seed_members = 0;
     o->candidate_threshold = -0.5;
     o->min_distance = 3;
@@ -544,6 +595,7 @@ void pf_detect_options_default(pf_detect_options *o)
     o->step = 2;
     o->cascade = 1;
     o->exact = 0;
+    o->part_types = 1;
     o->keep_heatmap = 0;
     o->min_rigidity = 0.9;
     o->search_rigidity = 0.7;
@@ -949,26 +1001,52 @@ enum pf_status pf_rerank_features(const pf_features *bank, const pf_image *level
         st = pf_feature_map_new(bank, level, &fm);
     if (st == PF_OK)
         st = pf_feature_map_new(bank, coarse, &fc);
-    for (size_t i = 0; i < n && st == PF_OK; i++) {
-        if (!isfinite(c[i].x) || !isfinite(c[i].y)) {
-            st = PF_ERR_ARG;
-            break;
-        }
-        /* The nearest pixel of each image (pixel centres at integers + 0.5 scale alike). */
-        const pf_image *img[2] = {level, coarse};
-        const pf_feature_map *map[2] = {fm, fc};
-        for (int k = 0; k < 2 && st == PF_OK; k++) {
-            double f = k ? 1 / context : 1;
-            double x = (c[i].x + 0.5) * f - 0.5, y = (c[i].y + 0.5) * f - 0.5;
-            double xmax = (double)img[k]->width - 1, ymax = (double)img[k]->height - 1;
-            size_t ix = (size_t)lround(x < 0 ? 0 : x > xmax ? xmax : x);
-            size_t iy = (size_t)lround(y < 0 ? 0 : y > ymax ? ymax : y);
-            st = pf_feature_map_at(map[k], ix, iy, out + (i * 2 + (size_t)k) * dim, dim);
-        }
-    }
+    /* The nearest pixel of each image (pixel centres at integers + 0.5 scale alike). */
+    if (st == PF_OK)
+        st = pf__feature_map_at_points(fm, c, n, 1, out, 2 * dim);
+    if (st == PF_OK)
+        st = pf__feature_map_at_points(fc, c, n, 1 / context, out + dim, 2 * dim);
     pf_feature_map_free(fm);
     pf_feature_map_free(fc);
     pf_image_free(coarse);
+    return st;
+}
+
+/* Each candidate's part type from the bundle's type SVM: the class that wins every one of its
+ * pairwise decisions by more than the margin, else -1 (any model point). A typed candidate may
+ * only be a model point of its type, which prunes the search's seeds several times over; an
+ * unsure one keeps every point open, so a margin trades the search's work for fewer corners
+ * lost to a wrong type. */
+static enum pf_status classify_types(const pf_detector *d, const pf_feature_map *map,
+                                     pf_candidate *c, size_t n)
+{
+    if (n == 0)
+        return PF_OK;
+    pf_svm_info info;
+    pf_svm_get_info(d->type_svm, &info);
+    const size_t dim = pf_features_dim(d->bank), k = info.nr_class, pairs = info.n_decision_values;
+    float *x = pf__malloc(n, dim * sizeof *x), *dec = pf__malloc(n, pairs * sizeof *dec);
+    enum pf_status st = x && dec ? PF_OK : PF_ERR_NOMEM;
+    if (st == PF_OK)
+        st = pf_feature_map_at_points(map, c, n, x, n * dim);
+    if (st == PF_OK)
+        st = pf_svm_fast_decision(d->type_svm, x, n, dim, dec, n * pairs);
+    for (size_t i = 0; i < n && st == PF_OK; i++) {
+        const float *v = dec + i * pairs;
+        c[i].type = -1;
+        /* libsvm's pairs: (0,1), (0,2), ..., (1,2), ...; a positive value votes for the first. */
+        for (size_t a = 0; a < k && c[i].type < 0; a++) {
+            double least = INFINITY;
+            for (size_t b = 0, p = 0; b < k; b++)
+                for (size_t e = b + 1; e < k; e++, p++)
+                    if (b == a || e == a)
+                        least = fmin(least, b == a ? v[p] : -v[p]);
+            if (least > d->type_margin)
+                c[i].type = info.labels[a];
+        }
+    }
+    free(x);
+    free(dec);
     return st;
 }
 
@@ -987,7 +1065,9 @@ static enum pf_status level_candidates(const pf_detector *d, const pf_image *lev
         hp.prefilter_threshold = d->prefilter_threshold;
     }
     pf_image *heat = NULL;
-    enum pf_status st = pf_heatmap(d->bank, d->corner_svm, level, &hp, &heat, stats);
+    pf_feature_map *map = NULL;
+    const int typed = d->type_svm && options->part_types;
+    enum pf_status st = pf__heatmap(d->bank, d->corner_svm, level, &hp, &heat, stats, typed ? &map : NULL);
     if (st == PF_OK) {
         pf_candidate_params cp;
         pf_candidate_params_default(&cp);
@@ -1002,6 +1082,14 @@ static enum pf_status level_candidates(const pf_detector *d, const pf_image *lev
         cp.border = (BORDER + options->step - 1) / options->step;
         st = pf_heatmap_candidates(heat, &cp, out, n, n_out);
     }
+    if (st == PF_OK && typed) {
+        double t0 = pf__now_ms();
+        st = classify_types(d, map, out, *n_out);
+        stats->svm_ms += pf__now_ms() - t0;
+    }
+    pf_feature_map_free(map);
+    if (st != PF_OK)
+        *n_out = 0;
     if (st == PF_OK && heatmap)
         *heatmap = heat;
     else

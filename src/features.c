@@ -681,3 +681,31 @@ enum pf_status pf_feature_map_at(const pf_feature_map *map, size_t x, size_t y, 
     free(chunk);
     return PF_OK;
 }
+
+enum pf_status pf__feature_map_at_points(const pf_feature_map *map, const pf_candidate *c,
+                                         size_t n, double factor, float *out, size_t stride)
+{
+    const double xmax = (double)map->width - 1, ymax = (double)map->height - 1;
+    for (size_t i = 0; i < n; i++) {
+        double x = (c[i].x + 0.5) * factor - 0.5, y = (c[i].y + 0.5) * factor - 0.5;
+        if (!isfinite(x) || !isfinite(y))
+            return PF_ERR_ARG;
+        size_t ix = (size_t)lround(x < 0 ? 0 : x > xmax ? xmax : x);
+        size_t iy = (size_t)lround(y < 0 ? 0 : y > ymax ? ymax : y);
+        enum pf_status st = pf_feature_map_at(map, ix, iy, out + i * stride, map->features->dim);
+        if (st != PF_OK)
+            return st;
+    }
+    return PF_OK;
+}
+
+enum pf_status pf_feature_map_at_points(const pf_feature_map *map, const pf_candidate *c,
+                                        size_t n, float *out, size_t out_len)
+{
+    if (!map || (n && (!c || !out)))
+        return PF_ERR_NULL;
+    size_t dim = map->features->dim, need;
+    if (!pf__mul_size(n, dim, &need) || out_len < need)
+        return PF_ERR_SIZE;
+    return pf__feature_map_at_points(map, c, n, 1, out, dim);
+}

@@ -97,6 +97,15 @@ enum pf_status pf_heatmap(const pf_features *features, const pf_svm_model *model
                           const pf_image *intensity, const pf_heatmap_params *params,
                           pf_image **out, pf_heatmap_stats *stats)
 {
+    return pf__heatmap(features, model, intensity, params, out, stats, NULL);
+}
+
+enum pf_status pf__heatmap(const pf_features *features, const pf_svm_model *model,
+                           const pf_image *intensity, const pf_heatmap_params *params,
+                           pf_image **out, pf_heatmap_stats *stats, pf_feature_map **map_out)
+{
+    if (map_out)
+        *map_out = NULL;
     if (!out)
         return PF_ERR_NULL;
     *out = NULL;
@@ -204,6 +213,10 @@ enum pf_status pf_heatmap(const pf_features *features, const pf_svm_model *model
                 heat->data[i] = lowest;
     }
     st.pixels = nx * ny;
+    if (status == PF_OK && map_out) {
+        *map_out = map;
+        map = NULL;
+    }
     pf_feature_map_free(map);
     free(row);
     free(margins);

@@ -41,6 +41,18 @@ enum pf_status pf__write_file(const char *path, const void *data, size_t size);
 /* Every pixel finite? (PF_GRAYF32 inputs and float images from the user.) */
 bool pf__image_finite(const pf_image *image);
 
+/* pf_heatmap(), and when map_out is not NULL the feature map it was made from (the caller's
+ * to free; NULL on failure): the detector describes its candidates with it. */
+enum pf_status pf__heatmap(const pf_features *features, const pf_svm_model *model,
+                           const pf_image *intensity, const pf_heatmap_params *params,
+                           pf_image **out, pf_heatmap_stats *stats, pf_feature_map **map_out);
+
+/* The descriptors of n points, each at the pixel nearest to (x + 0.5) factor - 0.5 (the point
+ * on an image resized by factor; clamped to the map's image), into out + i * stride. Points
+ * must be finite (PF_ERR_ARG). */
+enum pf_status pf__feature_map_at_points(const pf_feature_map *map, const pf_candidate *c,
+                                         size_t n, double factor, float *out, size_t stride);
+
 /* On x86-64 Linux with GCC a hot loop marked PF__CLONES is also built for AVX2 and the
  * variant chosen at load time (clang and Emscripten build the one portable variant). */
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && defined(__linux__)

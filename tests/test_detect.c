@@ -614,7 +614,7 @@ static void test_reranker(void **state)
     assert_int_equal(pf_detector_save_size(base, &base_size), PF_OK);
     char *plain = malloc(base_size + 64);
     assert_int_equal(pf_detector_save_buffer(base, plain, base_size, &written), PF_OK);
-    char *th = strstr(plain, "threshold 12");
+    char *th = strstr(plain, "threshold ");
     assert_non_null(th);
     size_t ta = (size_t)(th - plain);
     const char *lone = "rerank 60 1.6 1 0.7\n";
@@ -719,6 +719,231 @@ static void test_reranker(void **state)
     pf_detector_free(base);
 }
 
+/* ---- part types ------------------------------------------------------------------------- */
+
+/* A small three-class RBF model over the level's descriptor (labels as given, max_index 277 or
+ * more). */
+static pf_svm_model *small_typer(const char *labels, int max_index)
+{
+    char text[1024];
+    snprintf(text, sizeof text,
+             "svm_type c_svc\nkernel_type rbf\ngamma 1\nnr_class 3\ntotal_sv 3\nrho 0.1 -0.2 0.05\n"
+             "label %s\nnr_sv 1 1 1\nSV\n"
+             "1 0.5 1:0.2 30:0.3 %d:0.1\n-1 0.7 5:0.4 200:0.2\n-0.5 -0.7 10:0.3 270:0.3\n",
+             labels, max_index);
+    pf_svm_model *m = NULL;
+    assert_int_equal(pf_svm_load_buffer(text, strlen(text), &m), PF_OK);
+    return m;
+}
+
+static pf_detector *with_types(const pf_detector *base, const pf_svm_model *m, double margin,
+                               enum pf_status want)
+{
+    pf_detector_desc desc;
+    assert_int_equal(pf_detector_describe(base, &desc), PF_OK);
+    desc.type_svm = m;
+    desc.type_margin = margin;
+    pf_detector *d = (pf_detector *)(void *)&desc; /* must come back NULL on failure */
+    assert_int_equal(pf_detector_new(&desc, &d), want);
+    if (want != PF_OK)
+        assert_null(d);
+    return d;
+}
+
+/* The type rule, from exact decision values: the class that wins each of its pairwise
+ * decisions by more than the margin. *close: some decision lies within 1e-4 of a bound, where
+ * fast mode's floats may decide otherwise. */
+static int type_by_rule(const pf_svm_model *m, const float *x, size_t dim, double margin, int *close)
+{
+    pf_svm_info info;
+    pf_svm_get_info(m, &info);
+    double xd[512], dec[64];
+    for (size_t j = 0; j < dim; j++)
+        xd[j] = x[j];
+    assert_int_equal(pf_svm_predict_values_dense(m, xd, dim, dec, 64, NULL), PF_OK);
+    size_t k = info.nr_class;
+    for (size_t a = 0; a < k; a++) {
+        double least = INFINITY;
+        size_t p = 0;
+        for (size_t b = 0; b < k; b++)
+            for (size_t e = b + 1; e < k; e++, p++) {
+                if (b == a)
+                    least = fmin(least, dec[p]);
+                if (e == a)
+                    least = fmin(least, -dec[p]);
+            }
+        if (fabs(least - margin) < 1e-4)
+            *close = 1;
+        if (least > margin)
+            return info.labels[a];
+    }
+    return -1;
+}
+
+/* The shipped bundle's part-type SVM, a bundle with another one: round trip, checks, the rule
+ * each candidate's type follows, and that an SVM sure of nothing changes nothing. */
+static void test_part_types(void **state)
+{
+    (void)state;
+    pf_detector *typed = load_default();
+    pf_detector_desc bd;
+    pf_detector_describe(typed, &bd);
+    assert_non_null(bd.type_svm);
+    pf_detector *plain = with_types(typed, NULL, 0, PF_OK);
+    pf_svm_model *small = small_typer("0 1 2", 277);
+    pf_detector *d = with_types(plain, small, 0.25, PF_OK);
+
+    /* Through a buffer and back: the same bytes and margin. */
+    size_t need, written, again_len;
+    assert_int_equal(pf_detector_save_size(d, &need), PF_OK);
+    char *text = malloc(need), *again = malloc(need), *bad = malloc(need + 64);
+    assert_int_equal(pf_detector_save_buffer(d, text, need, &written), PF_OK);
+    pf_detector *back;
+    assert_int_equal(pf_detector_load_buffer(text, written, &back), PF_OK);
+    assert_int_equal(pf_detector_save_buffer(back, again, need, &again_len), PF_OK);
+    assert_int_equal(again_len, written);
+    assert_memory_equal(again, text, written);
+    pf_detector_desc desc;
+    pf_detector_describe(back, &desc);
+    assert_non_null(desc.type_svm);
+    assert_true(desc.type_margin == 0.25);
+    pf_detector_free(back);
+    /* Its line without its section, its section without its line, bad lines: refused. */
+    char *line = strstr(text, "types 0.25\n");
+    assert_non_null(line);
+    size_t la = (size_t)(line - text), le = la + strlen("types 0.25\n");
+    memcpy(bad, text, la);
+    memcpy(bad + la, text + le, written - le);
+    assert_int_equal(pf_detector_load_buffer(bad, written - (le - la), &back), PF_ERR_PARSE);
+    const char *lines[] = {"types -1\n", "types nan\n", "types\n", "types 1 2\n", "types inf\n"};
+    for (size_t k = 0; k < sizeof lines / sizeof lines[0]; k++) {
+        size_t n = strlen(lines[k]);
+        memcpy(bad, text, la);
+        memcpy(bad + la, lines[k], n);
+        memcpy(bad + la + n, text + le, written - le);
+        assert_int_not_equal(pf_detector_load_buffer(bad, la + n + written - le, &back), PF_OK);
+    }
+    char *section = strstr(text, "section type_svm ");
+    assert_non_null(section);
+    size_t plain_len;
+    assert_int_equal(pf_detector_save_size(plain, &plain_len), PF_OK);
+    char *untyped = malloc(plain_len + 64);
+    assert_int_equal(pf_detector_save_buffer(plain, untyped, plain_len, &written), PF_OK);
+    char *th = strstr(untyped, "threshold ");
+    assert_non_null(th);
+    size_t ta = (size_t)(th - untyped);
+    const char *lone = "types 0.5\n";
+    memcpy(bad, untyped, ta);
+    memcpy(bad + ta, lone, strlen(lone));
+    memcpy(bad + ta + strlen(lone), untyped + ta, written - ta);
+    assert_int_equal(pf_detector_load_buffer(bad, written + strlen(lone), &back), PF_ERR_PARSE);
+    /* Margins out of range; models that cannot type the cube's points. */
+    with_types(plain, small, -0.1, PF_ERR_ARG);
+    with_types(plain, small, NAN, PF_ERR_ARG);
+    with_types(plain, small, INFINITY, PF_ERR_ARG);
+    pf_svm_model *odd = small_typer("0 1 7", 277), *wide = small_typer("0 1 2", 278);
+    with_types(plain, odd, 0.5, PF_ERR_MISMATCH);         /* no cube point has type 7 */
+    with_types(plain, wide, 0.5, PF_ERR_MISMATCH);        /* more features than the descriptor */
+    with_types(plain, bd.corner_svm, 0.5, PF_ERR_MISMATCH); /* labels 1 and -1 */
+
+    /* The shipped SVM on a level: each candidate's type follows the rule, computed here from
+     * the descriptors and exact decision values; without types every candidate is any type,
+     * at the same place with the same confidence. */
+    pf_synth_params sp;
+    pf_synth_params_default(&sp);
+    sp.width = 320;
+    sp.height = 240;
+    uint8_t *px = malloc(sp.width * sp.height * 3);
+    pf_synth_truth truth;
+    assert_int_equal(pf_synth_render(&sp, 77, PF_RGB8, px, sp.width * 3, &truth), PF_OK);
+    pf_image_view v = {px, sp.width, sp.height, sp.width * 3, PF_RGB8};
+    pf_image *gray;
+    assert_int_equal(pf_intensity(&v, &gray), PF_OK);
+    pf_detect_options o;
+    pf_detect_options_default(&o);
+    size_t n = o.max_candidates + o.extra_candidates, got, got_any;
+    assert_true(n <= 64);
+    pf_candidate c[64], any[64];
+    assert_int_equal(pf_detector_level_candidates(typed, gray, &o, n, c, &got, NULL), PF_OK);
+    o.part_types = 0;
+    assert_int_equal(pf_detector_level_candidates(typed, gray, &o, n, any, &got_any, NULL), PF_OK);
+    o.part_types = 1;
+    assert_int_equal(got, got_any);
+    pf_features *bank;
+    assert_int_equal(pf_features_new(&bd.features, &bank), PF_OK);
+    size_t dim = pf_features_dim(bank);
+    pf_feature_map *map;
+    assert_int_equal(pf_feature_map_new(bank, gray, &map), PF_OK);
+    float *x = malloc(n * dim * sizeof *x), *at = malloc(dim * sizeof *at);
+    assert_int_equal(pf_feature_map_at_points(map, c, got, x, n * dim), PF_OK);
+    size_t n_typed = 0, n_close = 0;
+    for (size_t k = 0; k < got; k++) {
+        assert_true(c[k].x == any[k].x && c[k].y == any[k].y && c[k].confidence == any[k].confidence);
+        assert_int_equal(any[k].type, -1);
+        int close = 0, want = type_by_rule(bd.type_svm, x + k * dim, dim, bd.type_margin, &close);
+        if (close)
+            n_close++;
+        else
+            assert_int_equal(c[k].type, want);
+        n_typed += c[k].type >= 0;
+    }
+    assert_true(n_typed > 0 && n_close < got / 4 + 1);
+    /* The descriptor at a point is the nearest pixel's, clamped to the image. */
+    assert_int_equal(pf_feature_map_at(map, (size_t)lround(c[0].x), (size_t)lround(c[0].y), at, dim), PF_OK);
+    assert_memory_equal(x, at, dim * sizeof *x);
+    pf_candidate out[2] = {{-7.2, 1e9, 0, -1}, {0, 0, 0, -1}};
+    assert_int_equal(pf_feature_map_at_points(map, out, 1, x, dim), PF_OK);
+    assert_int_equal(pf_feature_map_at(map, 0, gray->height - 1, at, dim), PF_OK);
+    assert_memory_equal(x, at, dim * sizeof *x);
+    assert_int_equal(pf_feature_map_at_points(map, out, 2, x, 2 * dim - 1), PF_ERR_SIZE);
+    assert_int_equal(pf_feature_map_at_points(NULL, out, 2, x, 2 * dim), PF_ERR_NULL);
+    assert_int_equal(pf_feature_map_at_points(map, NULL, 2, x, 2 * dim), PF_ERR_NULL);
+    assert_int_equal(pf_feature_map_at_points(map, out, 0, NULL, 0), PF_OK);
+    out[1].y = NAN;
+    assert_int_equal(pf_feature_map_at_points(map, out, 2, x, 2 * dim), PF_ERR_ARG);
+
+    /* A type SVM sure of nothing (a huge margin) detects what no type SVM does, and what the
+     * shipped bundle does with types turned off. */
+    pf_detector *unsure = with_types(plain, bd.type_svm, 1e6, PF_OK);
+    pf_detections *r_unsure, *r_plain, *r_off;
+    assert_int_equal(pf_detect(unsure, &v, &o, &r_unsure), PF_OK);
+    assert_int_equal(pf_detect(plain, &v, &o, &r_plain), PF_OK);
+    o.part_types = 0;
+    assert_int_equal(pf_detect(typed, &v, &o, &r_off), PF_OK);
+    const pf_detections *rs[2] = {r_unsure, r_off};
+    for (int i = 0; i < 2; i++) {
+        assert_int_equal(rs[i]->n_objects, r_plain->n_objects);
+        assert_int_equal(rs[i]->n_candidates, r_plain->n_candidates);
+        for (size_t k = 0; k < r_plain->n_candidates; k++)
+            assert_int_equal(rs[i]->candidates[k].type, -1);
+        for (size_t k = 0; k < r_plain->n_objects; k++) {
+            assert_true(rs[i]->objects[k].score == r_plain->objects[k].score);
+            assert_memory_equal(rs[i]->objects[k].points, r_plain->objects[k].points,
+                                sizeof r_plain->objects[k].points);
+        }
+    }
+    pf_detections_free(r_unsure);
+    pf_detections_free(r_plain);
+    pf_detections_free(r_off);
+    pf_detector_free(unsure);
+    pf_feature_map_free(map);
+    pf_features_free(bank);
+    pf_image_free(gray);
+    free(x);
+    free(at);
+    free(px);
+    free(untyped);
+    free(bad);
+    free(text);
+    free(again);
+    pf_svm_free(small);
+    pf_svm_free(odd);
+    pf_svm_free(wide);
+    pf_detector_free(d);
+    pf_detector_free(plain);
+    pf_detector_free(typed);
+}
+
 static void test_detect_bad_input(void **state)
 {
     (void)state;
@@ -781,6 +1006,7 @@ int main(void)
         cmocka_unit_test(test_levels_on_threads),
         cmocka_unit_test(test_level_candidates),
         cmocka_unit_test(test_reranker),
+        cmocka_unit_test(test_part_types),
         cmocka_unit_test(test_detect_bad_input),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -125,7 +125,8 @@ static char *finish(text_buf *b)
     X(min_size) X(max_size) X(level_ratio) X(max_candidates) X(candidate_threshold)           \
     X(min_distance) X(max_missing) X(threshold) X(confidence_weight) X(max_objects) X(step)      \
     X(cascade) X(exact) X(keep_heatmap) X(min_rigidity) X(min_edge_support) X(extra_candidates) \
-    X(refine_radius) X(search_rigidity) X(seed_members) X(max_search_fits) X(threads)
+    X(refine_radius) X(search_rigidity) X(seed_members) X(max_search_fits) X(threads)           \
+    X(part_types)
 
 #define OPTION_NAME(name) #name ","
 #define OPTION_INDEX(name) OPT_##name,
@@ -187,6 +188,7 @@ EXPORT int pfw_detect(const pf_detector *detector, const uint8_t *rgba, size_t w
     set_count(&o.seed_members, opts[OPT_seed_members], SIZE_MAX);
     set_double(&o.max_search_fits, opts[OPT_max_search_fits]);
     set_count(&o.threads, opts[OPT_threads], 0);
+    set_flag(&o.part_types, opts[OPT_part_types]);
     if (o.threads > MAX_THREADS && o.threads <= 64)
         o.threads = MAX_THREADS; /* the same result on fewer threads */
     size_t stride = width * 4;

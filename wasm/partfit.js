@@ -36,7 +36,7 @@
     exact: 'exact', heatmap: 'keep_heatmap', minRigidity: 'min_rigidity',
     minEdgeSupport: 'min_edge_support', extraCandidates: 'extra_candidates',
     refineRadius: 'refine_radius', searchRigidity: 'search_rigidity', seedMembers: 'seed_members',
-    maxSearchFits: 'max_search_fits', threads: 'threads',
+    maxSearchFits: 'max_search_fits', threads: 'threads', partTypes: 'part_types',
   };
 
   // Synthetic scene effects, as in the header's PF_SYNTH_* bits.

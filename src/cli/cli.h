@@ -18,7 +18,8 @@ typedef int (*pf_cli_command)(int argc, char **argv);
 int cmd_masks(int argc, char **argv);
 int cmd_features(int argc, char **argv);
 int cmd_train_corners(int argc, char **argv);
-int cmd_train_reranker(int argc, char **argv); /* cmd_train_reranker.c */
+int cmd_train_reranker(int argc, char **argv); /* cmd_train_peaks.c */
+int cmd_train_types(int argc, char **argv);    /* cmd_train_peaks.c */
 int cmd_heatmap(int argc, char **argv);
 int cmd_reduce_svm(int argc, char **argv);
 int cmd_detect(int argc, char **argv);

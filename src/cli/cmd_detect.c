@@ -43,6 +43,7 @@ static const char detect_usage[] =
     "                       (default no limit; for bundles one does not trust)\n"
     "  --full               the full heatmap instead of the cascade\n"
     "  --exact              exact-mode SVM (libsvm's values; slow)\n"
+    "  --no-types           candidates of any part type (the bundle's type SVM unused)\n"
     "  --quiet              no progress bar\n";
 
 /* The bundle the tool uses when none is named. */
@@ -192,6 +193,8 @@ int cmd_detect(int argc, char **argv)
             opt.cascade = 0;
         } else if (!strcmp(a, "--exact")) {
             opt.exact = 1;
+        } else if (!strcmp(a, "--no-types")) {
+            opt.part_types = 0;
         } else if (v && !strcmp(a, "--model")) {
             model_path = argv[++i];
         } else if (v && !strcmp(a, "--overlay")) {
@@ -319,11 +322,13 @@ int cmd_bundle(int argc, char **argv)
     pf_feature_params_default(&desc.features);
     desc.train_size = 80;
     desc.threshold = NAN; /* the search's default unless --threshold */
-    const char *svm_path = NULL, *pre_path = NULL, *rerank_path = NULL, *out = NULL;
+    const char *svm_path = NULL, *pre_path = NULL, *rerank_path = NULL, *types_path = NULL;
+    const char *out = NULL;
     const char *shape_paths[PF_DETECTOR_MAX_SHAPES];
     desc.rerank_pool = 60;
     desc.rerank_context = 1.6;
     desc.rerank_scale = 1;
+    desc.type_margin = 0.5;
     size_t n_shapes = 0;
     int bad = 0;
     for (int i = 1; i < argc; i++) {
@@ -332,11 +337,13 @@ int cmd_bundle(int argc, char **argv)
         if (!strcmp(a, "--help")) {
             printf("usage: partfit bundle --corner-svm M [--prefilter P --prefilter-threshold T]\n"
                    "       [--reranker R [--rerank-pool N] [--rerank-context C] [--rerank-scale A]\n"
-                   "        [--rerank-offset B]]\n"
+                   "        [--rerank-offset B]] [--types Y [--type-margin M]]\n"
                    "       --shape S [--shape S2 ...] [--train-size PX] [--threshold T] --out cube.pfd\n"
                    "Puts a detector together: the corner SVM (and its cascade prefilter), the\n"
                    "feature parameters it was trained with (feature options), the cube size it\n"
-                   "was trained at, and shape models. Checks that the parts fit together.\n%s",
+                   "was trained at, and shape models. Checks that the parts fit together.\n"
+                   "  --types Y           the part-type SVM of the candidates (partfit train-types)\n"
+                   "  --type-margin M     a candidate takes a type when it wins by more (default 0.5)\n%s",
                    cli_feature_options_help);
             return 0;
         } else if (cli_feature_option(argc, argv, &i, &desc.features, &bad) && !bad) {
@@ -356,6 +363,10 @@ int cmd_bundle(int argc, char **argv)
             desc.rerank_scale = atof(argv[++i]);
         } else if (v && !strcmp(a, "--rerank-offset")) {
             desc.rerank_offset = atof(argv[++i]);
+        } else if (v && !strcmp(a, "--types")) {
+            types_path = argv[++i];
+        } else if (v && !strcmp(a, "--type-margin")) {
+            desc.type_margin = atof(argv[++i]);
         } else if (v && !strcmp(a, "--shape") && n_shapes < PF_DETECTOR_MAX_SHAPES) {
             shape_paths[n_shapes++] = argv[++i];
         } else if (v && !strcmp(a, "--train-size")) {
@@ -373,7 +384,7 @@ int cmd_bundle(int argc, char **argv)
         fprintf(stderr, "partfit bundle: --corner-svm, --shape and --out are required (see --help)\n");
         return 2;
     }
-    pf_svm_model *svm = NULL, *pre = NULL, *rerank = NULL;
+    pf_svm_model *svm = NULL, *pre = NULL, *rerank = NULL, *types = NULL;
     pf_shape *shapes[PF_DETECTOR_MAX_SHAPES] = {0};
     pf_detector *det = NULL;
     const char *what = svm_path;
@@ -382,12 +393,15 @@ int cmd_bundle(int argc, char **argv)
         st = pf_svm_load_file(what = pre_path, &pre);
     if (st == PF_OK && rerank_path)
         st = pf_svm_load_file(what = rerank_path, &rerank);
+    if (st == PF_OK && types_path)
+        st = pf_svm_load_file(what = types_path, &types);
     for (size_t k = 0; k < n_shapes && st == PF_OK; k++)
         st = pf_shape_load_file(what = shape_paths[k], &shapes[k]);
     if (st == PF_OK) {
         desc.corner_svm = svm;
         desc.prefilter = pre;
         desc.reranker = rerank;
+        desc.type_svm = types;
         desc.n_shapes = n_shapes;
         for (size_t k = 0; k < n_shapes; k++)
             desc.shapes[k] = shapes[k];
@@ -403,6 +417,7 @@ int cmd_bundle(int argc, char **argv)
     pf_svm_free(svm);
     pf_svm_free(pre);
     pf_svm_free(rerank);
+    pf_svm_free(types);
     for (size_t k = 0; k < n_shapes; k++)
         pf_shape_free(shapes[k]);
     return rc;

@@ -21,6 +21,7 @@ static const struct {
     {"fit", cmd_fit, "objects among your own part candidates: fit --shape FILE --json < candidates.json"},
     {"train-corners", cmd_train_corners, "train the corner SVM with libsvm: train-corners --data ANN --out corner.model"},
     {"train-reranker", cmd_train_reranker, "train the detector's re-ranker of its peaks: train-reranker --out rerank.model"},
+    {"train-types", cmd_train_types, "train the part-type SVM of the detector's candidates: train-types --out types.model"},
     {"svm-predict", cmd_svm_predict,
      "libsvm's svm-predict: svm-predict [-b 0|1] [-q] test_file model_file output_file"},
 };

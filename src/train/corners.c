@@ -423,37 +423,6 @@ static struct svm_parameter rbf_parameter(double C, double gamma)
     return p;
 }
 
-enum pf_status pf_train_balanced_rbf(const pf_sample_set *set, double C, double gamma,
-                                     const char *model_path, size_t *n_sv)
-{
-    size_t positives = 0;
-    for (size_t i = 0; i < set->n; i++)
-        positives += set->y[i] > 0;
-    if (positives == 0 || positives == set->n || !(C > 0) || !(gamma > 0))
-        return PF_ERR_ARG;
-    problem p;
-    enum pf_status st = problem_make(set, NULL, set->n, &p);
-    if (st != PF_OK)
-        return st;
-    struct svm_parameter param = rbf_parameter(C, gamma);
-    int labels[2] = {1, -1};
-    double weights[2] = {(double)(set->n - positives) / (double)positives, 1};
-    param.nr_weight = 2;
-    param.weight_label = labels;
-    param.weight = weights;
-    svm_set_print_string_function(quiet);
-    struct svm_model *m = svm_train(&p.prob, &param);
-    if (!m)
-        st = PF_ERR_NOMEM;
-    else if (svm_save_model(model_path, m) != 0)
-        st = PF_ERR_IO;
-    if (m && n_sv)
-        *n_sv = (size_t)svm_get_nr_sv(m);
-    svm_free_and_destroy_model(&m);
-    problem_free(&p);
-    return st;
-}
-
 static double cv_error(const problem *p, const struct svm_parameter *param, int folds)
 {
     double *target = malloc((size_t)p->prob.l * sizeof(double));
@@ -465,6 +434,56 @@ static double cv_error(const problem *p, const struct svm_parameter *param, int 
         wrong += target[i] != p->prob.y[i];
     free(target);
     return (double)wrong / p->prob.l;
+}
+
+enum pf_status pf_train_balanced_rbf(const pf_sample_set *set, double C, double gamma, int folds,
+                                     const char *model_path, size_t *n_sv, double *cv_accuracy)
+{
+    /* The classes (labels are small integers) and their counts. */
+    enum { MAX_CLASSES = 64 };
+    int labels[MAX_CLASSES];
+    double weights[MAX_CLASSES];
+    size_t counts[MAX_CLASSES], k = 0, largest = 0;
+    for (size_t i = 0; i < set->n; i++) {
+        size_t c = 0;
+        while (c < k && labels[c] != (int)set->y[i])
+            c++;
+        if (set->y[i] != floor(set->y[i]) || fabs(set->y[i]) > 1e6 || (c == k && k == MAX_CLASSES))
+            return PF_ERR_ARG;
+        if (c == k) {
+            labels[k] = (int)set->y[i];
+            counts[k++] = 0;
+        }
+        counts[c]++;
+    }
+    if (k < 2 || !(C > 0) || !(gamma > 0) || folds == 1 || folds < 0)
+        return PF_ERR_ARG;
+    for (size_t c = 0; c < k; c++)
+        largest = counts[c] > largest ? counts[c] : largest;
+    /* Each class weighs as much as the largest. */
+    for (size_t c = 0; c < k; c++)
+        weights[c] = (double)largest / (double)counts[c];
+    problem p;
+    enum pf_status st = problem_make(set, NULL, set->n, &p);
+    if (st != PF_OK)
+        return st;
+    struct svm_parameter param = rbf_parameter(C, gamma);
+    param.nr_weight = (int)k;
+    param.weight_label = labels;
+    param.weight = weights;
+    svm_set_print_string_function(quiet);
+    if (folds > 0 && cv_accuracy)
+        *cv_accuracy = 1 - cv_error(&p, &param, folds);
+    struct svm_model *m = svm_train(&p.prob, &param);
+    if (!m)
+        st = PF_ERR_NOMEM;
+    else if (svm_save_model(model_path, m) != 0)
+        st = PF_ERR_IO;
+    if (m && n_sv)
+        *n_sv = (size_t)svm_get_nr_sv(m);
+    svm_free_and_destroy_model(&m);
+    problem_free(&p);
+    return st;
 }
 
 /* A random subset of n rows (all when n >= set->n), positives and negatives in proportion. */

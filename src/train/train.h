@@ -87,10 +87,12 @@ enum pf_status pf_train_corners(const pf_features *bank, const pf_corner_image *
                                 const char *model_path, const char *prefilter_path,
                                 pf_corner_report *report);
 
-/* Trains a two-class RBF C-SVC (C, gamma) on a sample set, the classes weighed alike (label 1
- * by the negatives' count over its own), and writes it to model_path; *n_sv its vectors. */
-enum pf_status pf_train_balanced_rbf(const pf_sample_set *set, double C, double gamma,
-                                     const char *model_path, size_t *n_sv);
+/* Trains an RBF C-SVC (C, gamma) on a sample set whose labels are small integers (two classes
+ * or more), each class weighed as much as the largest (by its count over its own), and writes
+ * it to model_path; *n_sv its vectors. folds >= 2: *cv_accuracy (may be NULL) gets the k-fold
+ * cross-validated accuracy of the same parameters first; 0 skips it. */
+enum pf_status pf_train_balanced_rbf(const pf_sample_set *set, double C, double gamma, int folds,
+                                     const char *model_path, size_t *n_sv, double *cv_accuracy);
 
 /* A reduced-set approximation with n_vectors vectors of a two-class RBF model (libsvm's), saved
  * as a libsvm model to out_path (see reduce.c). dim: the features' count. */

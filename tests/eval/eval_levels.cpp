@@ -9,6 +9,8 @@
 //     were every corner found exactly. And the same for the corners that were found.
 // And of the corners not found: how many the heatmap has a peak for within the tolerance, that
 // peak's rank among all the level's peaks and its margin, against the found corners' margins.
+// With a part-type SVM in the bundle: how many of the found corners take a type, and how many
+// of those the right one (their model point's).
 // Cubes with at least 5 corners in view; the labels' order is taken as the model's up to its
 // relabelings (pf_cube_relabelings), the best of them.
 #include <algorithm>
@@ -32,7 +34,7 @@ struct Setup {
 
 struct Tally {
     int cubes = 0, visible = 0, found = 0, five_found = 0, four_seeds = 0, labelled_pass = 0, found_pass = 0;
-    int visible_by_index[7] = {0}, found_by_index[7] = {0}, missed_with_peak = 0;
+    int visible_by_index[7] = {0}, found_by_index[7] = {0}, missed_with_peak = 0, typed = 0, typed_right = 0;
     std::vector<double> labelled_F, found_margins, missed_peak_margin, missed_peak_rank;
 };
 
@@ -44,9 +46,10 @@ static double median(std::vector<double> v)
     return v[v.size() / 2];
 }
 
-// The best objective over the model's relabelings of these points (observed: which count).
+// The best objective over the model's relabelings of these points (observed: which count);
+// *best_r (may be NULL) the relabeling that gives it.
 static double objective(const pf_shape *shape, const double (*pts)[2], const unsigned char *observed,
-                        const double *margin, double beta)
+                        const double *margin, double beta, int *best_r = NULL)
 {
     const unsigned char *rel = pf_cube_relabelings();
     double best = -INFINITY;
@@ -61,8 +64,12 @@ static double objective(const pf_shape *shape, const double (*pts)[2], const uns
             conf += observed[q] ? margin[q] : 0;
         }
         pf_shape_result sr;
-        if (pf_shape_fit(shape, &p[0][0], o, &sr) == PF_OK && std::isfinite(sr.score))
-            best = std::max(best, sr.score + beta * conf);
+        if (pf_shape_fit(shape, &p[0][0], o, &sr) == PF_OK && std::isfinite(sr.score) &&
+            sr.score + beta * conf > best) {
+            best = sr.score + beta * conf;
+            if (best_r)
+                *best_r = r;
+        }
     }
     return best;
 }
@@ -81,18 +88,16 @@ static int cube(const Setup &s, const pf_image *gray, const double (*corners)[2]
     pf_image *level = NULL, *heat = NULL;
     if (pf_image_resize(gray, w, h, &level) != PF_OK)
         return 1;
-    // Every peak of the level, strongest first (where the corners not found rank), and of them
-    // the detector's candidates: the first s.k that pass its candidate threshold.
+    // Every peak of the level, strongest first (where the corners not found rank; not typed, as
+    // that would classify every peak), and the detector's candidates: its s.k strongest, typed.
     pf_detect_options every = s.opt;
     every.candidate_threshold = -INFINITY;
-    size_t n_peaks = 0, cap = (size_t)w * h;
-    std::vector<pf_candidate> peaks(cap), c;
-    if (pf_detector_level_candidates(s.det, level, &every, cap, peaks.data(), &n_peaks, &heat) != PF_OK)
+    every.part_types = 0;
+    size_t n_peaks = 0, nc = 0, cap = (size_t)w * h;
+    std::vector<pf_candidate> peaks(cap), c(s.k);
+    if (pf_detector_level_candidates(s.det, level, &every, cap, peaks.data(), &n_peaks, &heat) != PF_OK ||
+        pf_detector_level_candidates(s.det, level, &s.opt, s.k, c.data(), &nc, NULL) != PF_OK)
         return 1;
-    for (size_t k = 0; k < n_peaks && c.size() < s.k; k++)
-        if (peaks[k].confidence >= s.opt.candidate_threshold)
-            c.push_back(peaks[k]);
-    size_t nc = c.size();
     double at[7][2], found_at[7][2], label_margin[7], found_margin[7];
     unsigned char found[7];
     int n_found = 0, n_seeds = 0;
@@ -145,7 +150,25 @@ static int cube(const Setup &s, const pf_image *gray, const double (*corners)[2]
     }
     const pf_shape *shape = s.desc.shapes[0];
     double beta = s.opt.confidence_weight;
-    double labelled = objective(shape, at, visible, label_margin, beta);
+    int r = 0;
+    double labelled = objective(shape, at, visible, label_margin, beta, &r);
+    if (s.desc.type_svm) {
+        // Label q is model point j where the relabeling maps j to q.
+        pf_shape_desc sd;
+        pf_shape_describe(shape, &sd);
+        const unsigned char *rel = pf_cube_relabelings();
+        for (int j = 0; j < 7; j++) {
+            int q = rel[r * 7 + j];
+            if (!found[q])
+                continue;
+            int type = -2;
+            for (size_t k = 0; k < nc; k++)
+                if (c[k].x == found_at[q][0] && c[k].y == found_at[q][1])
+                    type = c[k].type;
+            t.typed += type >= 0;
+            t.typed_right += type >= 0 && type == sd.type[j];
+        }
+    }
     double with_found = n_found >= 4 ? objective(shape, found_at, found, found_margin, beta) : -INFINITY;
     t.cubes++;
     t.visible += n_visible;
@@ -179,6 +202,10 @@ static void report(const char *set, const Tally &t)
     printf("levels.%s.missed_corners_peak_median_rank %.0f\n", set, median(t.missed_peak_rank));
     printf("levels.%s.missed_corners_peak_median_margin %.3f\n", set, median(t.missed_peak_margin));
     printf("levels.%s.found_corners_median_margin %.3f\n", set, median(t.found_margins));
+    if (t.typed) {
+        printf("levels.%s.found_corners_typed %.4f\n", set, t.found ? (double)t.typed / t.found : NAN);
+        printf("levels.%s.typed_corners_right %.4f\n", set, (double)t.typed_right / t.typed);
+    }
     fflush(stdout);
 }
 
