@@ -297,6 +297,7 @@ reranker: $(TOOL)
 	$(TOOL) train-reranker --model models/cube.pfd --synth 150 --out $(MODEL_WORK)/rerank.model
 	$(TOOL) bundle --corner-svm models/corner.model --prefilter models/corner-prefilter.model \
 	  --prefilter-threshold -0.5 --threshold 12 --shape models/cube3d.shape \
+	  --types models/types.model --type-margin 0.5 \
 	  --reranker $(MODEL_WORK)/rerank.model --rerank-offset 0.7 --out $(RERANK_BUNDLE)
 
 .PHONY: corner-models types bundle reranker

@@ -15,20 +15,22 @@
   ];
   // Larger pictures are scaled down first: detection time grows with the pixels.
   const MAX_SIDE = 960;
-  // The library's default K (candidates a level that may seed a cube; 18 weaker ones a level
-  // may complete one): the exact search's time grows with about K^4, and a page should answer
-  // in a second or so.
-  const PAGE_K = 12;
+  // The library's default K (candidates a level that may seed a cube; 20 weaker ones a level
+  // may complete one): the exact search's time grows with about K^4, and the bundle's part
+  // types keep it to a fraction of a second.
+  const PAGE_K = 18;
   const WEBCAM_WIDTH = 320;
   // The wireframe: the outline 1..6 and the front vertex 0 joined to 1, 3 and 5.
   const CUBE_EDGES = [[1, 2], [2, 3], [3, 4], [4, 5], [5, 6], [6, 1], [0, 1], [0, 3], [0, 5]];
   const COLOURS = {best: '#4fd18b', other: '#ffc83d', observed: '#ff5a4e', ring: '#54d6ff', truth: '#ffffff'};
+  // Candidate rings by part type: front vertex, joined outline corner, far outline corner.
+  const TYPE_COLOURS = ['#ff7ad9', '#ffe14d', '#7dff8a'];
 
   const $ = (id) => document.getElementById(id);
   const canvas = $('view');
   const ctx = canvas.getContext('2d');
   const controls = {
-    threshold: $('threshold'), k: $('k'), missing: $('missing'), threads: $('threads'),
+    threshold: $('threshold'), k: $('k'), missing: $('missing'), threads: $('threads'), types: $('types'),
     showHeat: $('show-heat'), opacity: $('opacity'), showCand: $('show-cand'), showTruth: $('show-truth'),
   };
 
@@ -109,6 +111,7 @@
     controls.k.value = String(PAGE_K);
     controls.missing.value = controls.missing.max;
     controls.threads.value = controls.threads.max;
+    controls.types.checked = true;
     showValues();
   }
 
@@ -126,11 +129,12 @@
       maxCandidates: Number(controls.k.value),
       maxMissing: Number(controls.missing.value),
       threads: Number(controls.threads.value),
+      partTypes: controls.types.checked ? 1 : 0,
       heatmap: true,
     };
   }
 
-  for (const el of [controls.threshold, controls.k, controls.missing, controls.threads]) {
+  for (const el of [controls.threshold, controls.k, controls.missing, controls.threads, controls.types]) {
     el.addEventListener('input', showValues);
     el.addEventListener('change', () => { if (!state.webcam) detectSource(); });
   }
@@ -327,8 +331,8 @@
     }
     if (r && controls.showCand.checked) {
       ctx.lineWidth = 1.5 * unit;
-      ctx.strokeStyle = COLOURS.ring;
       for (const c of r.candidates) {
+        ctx.strokeStyle = c.type >= 0 && c.type < TYPE_COLOURS.length ? TYPE_COLOURS[c.type] : COLOURS.ring;
         ctx.beginPath();
         ctx.arc(c.x + 0.5, c.y + 0.5, 5 * unit, 0, 2 * Math.PI);
         ctx.stroke();

@@ -2,7 +2,7 @@
  * WebAssembly benchmark figures for make bench, one "name value" a line: the demo's first
  * example scene detected natively (partfit detect), by the module under Node and in the page's
  * worker in headless Chromium, in one run and with the page's options (K = BENCH_K, default
- * 12, else the defaults); and frames per second of 320x240 frames through the page's webcam
+ * 18, the library's, else the defaults); and frames per second of 320x240 frames through the page's webcam
  * path (grab, worker, draw). Each on one thread, then on threads (the threaded module, which the
  * page runs when served cross-origin isolated; wasm.browser_qvga_fps is the page's default).
  *   node tests/web/bench.js BUILD_DIR      (BUILD_DIR/web built; BENCH_RUNS, BENCH_FRAMES)
@@ -18,7 +18,7 @@ const build = path.resolve(process.argv[2] || 'build');
 const web = path.join(build, 'web');
 const runs = Number(process.env.BENCH_RUNS || 3);
 const frames = Number(process.env.BENCH_FRAMES || 10);
-const K = Number(process.env.BENCH_K || 12);
+const K = Number(process.env.BENCH_K || 18);
 const image = path.join(web, 'examples', 'scene_00000.png');
 const model = path.join(web, 'cube.pfd');
 

@@ -22,9 +22,10 @@ const {createPartfit, PartfitError} = require(path.join(BUILD, 'wasm/partfit.js'
 // The demo's example scenes (make web renders the same seed) with the page's K (the search's
 // time grows steeply with K), and QVGA ones with other options, passed to the tool and to
 // detect() alike. The second set turns the level tests off (rigidity, edge support), so that
-// there are objects to compare whatever the detector's recall.
+// there are objects to compare whatever the detector's recall; the third the part types.
 const SCENES = [
-  {seed: 5, n: 3, width: 640, height: 480, cli: ['-K', '12'], js: {maxCandidates: 12}},
+  {seed: 5, n: 3, width: 640, height: 480, cli: ['-K', '18'], js: {maxCandidates: 18}},
+  {seed: 23, n: 1, width: 640, height: 480, cli: ['-K', '12', '--no-types'], js: {maxCandidates: 12, partTypes: 0}},
   {seed: 21, n: 2, width: 320, height: 240,
     cli: ['-K', '12', '--max-missing', '2', '--min-size', '0.3', '--min-rigidity', '0', '--min-edge-support', '0'],
     js: {maxCandidates: 12, maxMissing: 2, minSize: 0.3, minRigidity: 0, minEdgeSupport: 0}},
@@ -96,6 +97,24 @@ test('detections match the native library on the example scenes', {skip: !fs.exi
   }
   assert.ok(objects > 0, 'the example scenes should hold some cubes');
   console.log(`${objects} objects in ${scenes} scenes as natively; largest point difference ${worst.toFixed(3)} px`);
+});
+
+// Candidates carry the part types of the bundle's type SVM, unless the option turns them off.
+test('candidates are typed unless partTypes is 0', {skip: !fs.existsSync(MODEL) && `no ${MODEL}`}, async () => {
+  const pf = await partfit();
+  const det = pf.loadDetector(fs.readFileSync(MODEL));
+  try {
+    const scene = pf.synth({seed: 23});
+    const typed = det.detect(scene), any = det.detect(scene, {partTypes: 0});
+    assert.equal(any.candidates.length, typed.candidates.length);
+    assert.ok(any.candidates.every((c) => c.type === -1));
+    assert.ok(typed.candidates.every((c) => [-1, 0, 1, 2].includes(c.type)));
+    const n = typed.candidates.filter((c) => c.type >= 0).length;
+    assert.ok(n > typed.candidates.length / 2, `${n} of ${typed.candidates.length} typed`);
+    typed.candidates.forEach((c, i) => assert.ok(c.x === any.candidates[i].x && c.y === any.candidates[i].y));
+  } finally {
+    det.free();
+  }
 });
 
 // The threaded build (partfit-mt.js, WebAssembly threads: Node, or a page served cross-origin
