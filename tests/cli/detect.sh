@@ -47,6 +47,26 @@ test ! -s "$tmp/lim.out"
 "$tool" detect --json --quiet "$scene" "$scene" > "$tmp/two.json"
 test "$(wc -l < "$tmp/two.json")" -eq 2
 
+# Part types: with them off the cube is still found; a type SVM trained on a few scenes bundles
+# and detects; what cannot type the cube's corners (the corner SVM) or bad training options are
+# refused with a message.
+"$tool" detect --json --no-types -K 12 "$scene" | grep -q '"model": "cube"'
+"$tool" train-types --synth 3 --folds 0 --out "$tmp/types.model" 2> "$tmp/types.err"
+grep -q "labelled 0" "$tmp/types.err"
+"$tool" bundle --corner-svm models/corner.model --prefilter models/corner-prefilter.model \
+    --prefilter-threshold -0.5 --threshold 10 --shape models/cube3d.shape \
+    --types "$tmp/types.model" --type-margin 0.5 --out "$tmp/typed.pfd" > /dev/null
+grep -q '^types 0.5$' "$tmp/typed.pfd"
+"$tool" detect --json --model "$tmp/typed.pfd" "$scene" | grep -q '"timing_ms"'
+if "$tool" bundle --corner-svm models/corner.model --shape models/cube3d.shape \
+    --types models/corner.model --out "$tmp/wrong.pfd" > /dev/null 2> "$tmp/wrong.err"; then
+    echo "bundle took the corner SVM as a type SVM"; exit 1
+fi
+grep -q "must agree" "$tmp/wrong.err"
+test ! -e "$tmp/wrong.pfd"
+if "$tool" train-types --folds 1 --out "$tmp/x.model" 2> "$tmp/folds.err"; then exit 1; fi
+grep -q "folds" "$tmp/folds.err"
+
 # Errors: a clear message and a non-zero exit, nothing on stdout.
 for bad in "--refine-radius 0.5" "--refine-radius 100" "--seed-members 5" "--search-rigidity 2" \
            "--min-rigidity -1" "--threads 0" "--threads 65"; do
