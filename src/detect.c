@@ -980,6 +980,33 @@ typedef struct level_job {
     pf_detect_timing timing;
 } level_job;
 
+/* pf_rerank_features(), arguments checked, with the level's feature map when the caller has it
+ * (level_map may be NULL: then it is made here). */
+static enum pf_status rerank_features(const pf_features *bank, const pf_image *level,
+                                      const pf_feature_map *level_map, double context,
+                                      const pf_candidate *c, size_t n, float *out)
+{
+    const size_t dim = pf_features_dim(bank);
+    size_t cw = (size_t)lround((double)level->width / context);
+    size_t ch = (size_t)lround((double)level->height / context);
+    pf_image *coarse = NULL;
+    pf_feature_map *fm = NULL, *fc = NULL;
+    enum pf_status st = pf_image_resize(level, cw ? cw : 1, ch ? ch : 1, &coarse);
+    if (st == PF_OK && !level_map)
+        st = pf_feature_map_new(bank, level, &fm);
+    if (st == PF_OK)
+        st = pf_feature_map_new(bank, coarse, &fc);
+    /* The nearest pixel of each image (pixel centres at integers + 0.5 scale alike). */
+    if (st == PF_OK)
+        st = pf__feature_map_at_points(level_map ? level_map : fm, c, n, 1, out, 2 * dim);
+    if (st == PF_OK)
+        st = pf__feature_map_at_points(fc, c, n, 1 / context, out + dim, 2 * dim);
+    pf_feature_map_free(fm);
+    pf_feature_map_free(fc);
+    pf_image_free(coarse);
+    return st;
+}
+
 enum pf_status pf_rerank_features(const pf_features *bank, const pf_image *level, double context,
                                   const pf_candidate *c, size_t n, float *out, size_t out_len)
 {
@@ -992,24 +1019,7 @@ enum pf_status pf_rerank_features(const pf_features *bank, const pf_image *level
         return PF_ERR_SIZE;
     if (n == 0)
         return PF_OK;
-    size_t cw = (size_t)lround((double)level->width / context);
-    size_t ch = (size_t)lround((double)level->height / context);
-    pf_image *coarse = NULL;
-    pf_feature_map *fm = NULL, *fc = NULL;
-    enum pf_status st = pf_image_resize(level, cw ? cw : 1, ch ? ch : 1, &coarse);
-    if (st == PF_OK)
-        st = pf_feature_map_new(bank, level, &fm);
-    if (st == PF_OK)
-        st = pf_feature_map_new(bank, coarse, &fc);
-    /* The nearest pixel of each image (pixel centres at integers + 0.5 scale alike). */
-    if (st == PF_OK)
-        st = pf__feature_map_at_points(fm, c, n, 1, out, 2 * dim);
-    if (st == PF_OK)
-        st = pf__feature_map_at_points(fc, c, n, 1 / context, out + dim, 2 * dim);
-    pf_feature_map_free(fm);
-    pf_feature_map_free(fc);
-    pf_image_free(coarse);
-    return st;
+    return rerank_features(bank, level, NULL, context, c, n, out);
 }
 
 /* Each candidate's part type from the bundle's type SVM: the class that wins every one of its
@@ -1054,7 +1064,7 @@ static enum pf_status classify_types(const pf_detector *d, const pf_feature_map 
 static enum pf_status level_candidates(const pf_detector *d, const pf_image *level,
                                        const pf_detect_options *options, size_t n,
                                        pf_candidate *out, size_t *n_out, pf_image **heatmap,
-                                       pf_heatmap_stats *stats)
+                                       pf_heatmap_stats *stats, pf_feature_map **map_out)
 {
     pf_heatmap_params hp;
     pf_heatmap_params_default(&hp);
@@ -1067,7 +1077,8 @@ static enum pf_status level_candidates(const pf_detector *d, const pf_image *lev
     pf_image *heat = NULL;
     pf_feature_map *map = NULL;
     const int typed = d->type_svm && options->part_types;
-    enum pf_status st = pf__heatmap(d->bank, d->corner_svm, level, &hp, &heat, stats, typed ? &map : NULL);
+    enum pf_status st = pf__heatmap(d->bank, d->corner_svm, level, &hp, &heat, stats,
+                                    typed || map_out ? &map : NULL);
     if (st == PF_OK) {
         pf_candidate_params cp;
         pf_candidate_params_default(&cp);
@@ -1086,6 +1097,10 @@ static enum pf_status level_candidates(const pf_detector *d, const pf_image *lev
         double t0 = pf__now_ms();
         st = classify_types(d, map, out, *n_out);
         stats->svm_ms += pf__now_ms() - t0;
+    }
+    if (st == PF_OK && map_out) {
+        *map_out = map;
+        map = NULL;
     }
     pf_feature_map_free(map);
     if (st != PF_OK)
@@ -1111,7 +1126,7 @@ enum pf_status pf_detector_level_candidates(const pf_detector *d, const pf_image
     if (st != PF_OK)
         return st;
     pf_heatmap_stats hs;
-    return level_candidates(d, level, options, n, out, n_out, heatmap, &hs);
+    return level_candidates(d, level, options, n, out, n_out, heatmap, &hs, NULL);
 }
 
 typedef struct ranked {
@@ -1129,8 +1144,8 @@ static int by_reranked(const void *a, const void *b)
 
 /* The level's candidates (strongest first) re-scored by the bundle's re-ranker; the best keep
  * of them stay, strongest first (see pf_detector_desc). */
-static enum pf_status rerank(const pf_detector *d, const pf_image *level, pf_candidate *c,
-                             size_t *n, size_t keep)
+static enum pf_status rerank(const pf_detector *d, const pf_image *level,
+                             const pf_feature_map *level_map, pf_candidate *c, size_t *n, size_t keep)
 {
     size_t nc = *n, dim2 = 2 * pf_features_dim(d->bank);
     if (nc == 0)
@@ -1139,7 +1154,7 @@ static enum pf_status rerank(const pf_detector *d, const pf_image *level, pf_can
     ranked *r = malloc(nc * sizeof *r);
     enum pf_status st = x && dec && r ? PF_OK : PF_ERR_NOMEM;
     if (st == PF_OK)
-        st = pf_rerank_features(d->bank, level, d->rerank_context, c, nc, x, nc * dim2);
+        st = rerank_features(d->bank, level, level_map, d->rerank_context, c, nc, x);
     if (st == PF_OK)
         st = pf_svm_fast_decision(d->reranker, x, nc, dim2, dec, nc);
     if (st == PF_OK) {
@@ -1176,6 +1191,7 @@ static void run_level(const level_inputs *in, level_job *job)
     const size_t n_pool = d->reranker && d->rerank_pool > n_level ? d->rerank_pool : n_level;
     job->best = -INFINITY;
     pf_image *level = NULL, *gx = NULL, *gy = NULL;
+    pf_feature_map *level_map = NULL; /* the heatmap's, kept for the re-ranker */
     pf_detection *dets = malloc(options->max_objects * sizeof *dets);
     job->cand = malloc(n_pool * sizeof *job->cand);
     enum pf_status st = dets && job->cand ? PF_OK : PF_ERR_NOMEM;
@@ -1186,7 +1202,8 @@ static void run_level(const level_inputs *in, level_job *job)
     size_t n_cand = 0;
     if (st == PF_OK) {
         pf_heatmap_stats hs;
-        st = level_candidates(d, img, options, n_pool, job->cand, &n_cand, &job->heat, &hs);
+        st = level_candidates(d, img, options, n_pool, job->cand, &n_cand, &job->heat, &hs,
+                              d->reranker ? &level_map : NULL);
         job->timing.features_ms += hs.features_ms;
         job->timing.svm_ms += hs.svm_ms + hs.prefilter_ms;
         job->timing.candidates_ms += pf__now_ms() - t1 - hs.features_ms - hs.svm_ms - hs.prefilter_ms;
@@ -1202,9 +1219,10 @@ static void run_level(const level_inputs *in, level_job *job)
     }
     if (st == PF_OK && d->reranker) {
         double t_rerank = pf__now_ms();
-        st = rerank(d, img, job->cand, &n_cand, n_level);
+        st = rerank(d, img, level_map, job->cand, &n_cand, n_level);
         job->timing.svm_ms += pf__now_ms() - t_rerank;
     }
+    pf_feature_map_free(level_map);
     pf_image_free(level);
     double t2 = pf__now_ms();
     size_t cap_objects = 0;
