@@ -533,6 +533,84 @@ static void test_level_candidates(void **state)
 
 /* ---- the re-ranker ---------------------------------------------------------------------- */
 
+/* A detector from a description, with the status wanted; NULL when it is not PF_OK (and then
+ * pf_detector_new must have set it NULL). */
+static pf_detector *detector_from(const pf_detector_desc *desc, enum pf_status want)
+{
+    static char not_a_detector;
+    pf_detector *d = (pf_detector *)(void *)&not_a_detector;
+    assert_int_equal(pf_detector_new(desc, &d), want);
+    if (want != PF_OK)
+        assert_null(d);
+    return d;
+}
+
+static pf_svm_model *svm_from_text(const char *text)
+{
+    pf_svm_model *m = NULL;
+    assert_int_equal(pf_svm_load_buffer(text, strlen(text), &m), PF_OK);
+    return m;
+}
+
+/* A detector's bundle text, checked to come back byte for byte through a buffer; *len its
+ * length. The caller frees it. */
+static char *round_trip(const pf_detector *d, size_t *len)
+{
+    size_t need, again_len;
+    assert_int_equal(pf_detector_save_size(d, &need), PF_OK);
+    char *text = malloc(need), *again = malloc(need);
+    assert_int_equal(pf_detector_save_buffer(d, text, need, len), PF_OK);
+    pf_detector *back;
+    assert_int_equal(pf_detector_load_buffer(text, *len, &back), PF_OK);
+    assert_int_equal(pf_detector_save_buffer(back, again, need, &again_len), PF_OK);
+    assert_int_equal(again_len, *len);
+    assert_memory_equal(again, text, *len);
+    pf_detector_free(back);
+    free(again);
+    return text;
+}
+
+/* text (len bytes) with cut bytes at at replaced by insert, into out; the new length. */
+static size_t splice(const char *text, size_t len, size_t at, size_t cut, const char *insert, char *out)
+{
+    size_t n = strlen(insert);
+    memcpy(out, text, at);
+    memcpy(out + at, insert, n);
+    memcpy(out + at + n, text + at + cut, len - at - cut);
+    return len - cut + n;
+}
+
+/* Where the line starting with prefix begins in text, and its length with the newline. */
+static size_t line_at(const char *text, const char *prefix, size_t *line_len)
+{
+    const char *line = strstr(text, prefix);
+    assert_non_null(line);
+    *line_len = strcspn(line, "\n") + 1;
+    return (size_t)(line - text);
+}
+
+/* A bundle refuses each of these lines in place of the one starting with prefix, and refuses
+ * having none; and a bundle without the part (plain) refuses the line alone. */
+static void refuses_lines(const char *text, size_t len, const char *prefix, const char *const *lines,
+                          size_t n_lines, const pf_detector *plain, const char *lone)
+{
+    size_t line_len, at = line_at(text, prefix, &line_len), plain_len;
+    assert_int_equal(pf_detector_save_size(plain, &plain_len), PF_OK);
+    size_t cap = (len > plain_len ? len : plain_len) + 64;
+    char *bad = malloc(cap), *plain_text = malloc(plain_len);
+    pf_detector *back;
+    assert_int_equal(pf_detector_load_buffer(bad, splice(text, len, at, line_len, "", bad), &back), PF_ERR_PARSE);
+    for (size_t k = 0; k < n_lines; k++)
+        assert_int_not_equal(pf_detector_load_buffer(bad, splice(text, len, at, line_len, lines[k], bad), &back),
+                             PF_OK);
+    assert_int_equal(pf_detector_save_buffer(plain, plain_text, plain_len, &plain_len), PF_OK);
+    size_t th_len, th = line_at(plain_text, "threshold ", &th_len);
+    assert_int_equal(pf_detector_load_buffer(bad, splice(plain_text, plain_len, th, 0, lone, bad), &back),
+                     PF_ERR_PARSE);
+    free(bad);
+    free(plain_text);
+}
+
 /* A small two-class RBF model over the re-ranker's 2 x 277 features: support vectors on both
  * halves (the level's descriptor and the coarser one). max_index = 554, or 555 (too many). */
 static pf_svm_model *small_reranker(int max_index, const char *labels)
@@ -543,9 +621,7 @@ static pf_svm_model *small_reranker(int max_index, const char *labels)
              "label %s\nnr_sv 2 1\nSV\n"
              "1.5 1:0.2 30:0.3 300:0.25 %d:0.1\n0.5 5:0.4 200:0.2 400:0.3\n-2 10:0.3 290:0.3\n",
              labels, max_index);
-    pf_svm_model *m = NULL;
-    assert_int_equal(pf_svm_load_buffer(text, strlen(text), &m), PF_OK);
-    return m;
+    return svm_from_text(text);
 }
 
 static pf_detector *with_reranker(const pf_detector *base, const pf_svm_model *r, size_t pool,
@@ -558,11 +634,7 @@ static pf_detector *with_reranker(const pf_detector *base, const pf_svm_model *r
     desc.rerank_context = context;
     desc.rerank_scale = scale;
     desc.rerank_offset = offset;
-    pf_detector *d = (pf_detector *)(void *)&desc; /* must come back NULL on failure */
-    assert_int_equal(pf_detector_new(&desc, &d), want);
-    if (want != PF_OK)
-        assert_null(d);
-    return d;
+    return detector_from(&desc, want);
 }
 
 /* A bundle with a re-ranker: round trip, checks, and what it does to the candidates. */
@@ -575,15 +647,10 @@ static void test_reranker(void **state)
     pf_svm_model *r = small_reranker(554, "1 -1");
     pf_detector *d = with_reranker(base, r, 60, 1.6, 1, 0.7, PF_OK);
     /* Through a buffer and back: the same bytes, the same parameters. */
-    size_t need, written, again_len;
-    assert_int_equal(pf_detector_save_size(d, &need), PF_OK);
-    char *text = malloc(need), *again = malloc(need);
-    assert_int_equal(pf_detector_save_buffer(d, text, need, &written), PF_OK);
+    size_t written;
+    char *text = round_trip(d, &written);
     pf_detector *back;
     assert_int_equal(pf_detector_load_buffer(text, written, &back), PF_OK);
-    assert_int_equal(pf_detector_save_buffer(back, again, need, &again_len), PF_OK);
-    assert_int_equal(again_len, written);
-    assert_memory_equal(again, text, written);
     pf_detector_desc desc;
     pf_detector_describe(back, &desc);
     assert_non_null(desc.reranker);
@@ -591,37 +658,10 @@ static void test_reranker(void **state)
     assert_true(desc.rerank_context == 1.6 && desc.rerank_scale == 1 && desc.rerank_offset == 0.7);
     pf_detector_free(back);
     /* Its line without its section, its section without its line, a bad pool: refused. */
-    char *line = strstr(text, "rerank 60 ");
-    assert_non_null(line);
-    size_t la = (size_t)(line - text), le = la;
-    while (text[le] != '\n')
-        le++;
-    le++;
-    char *bad = malloc(written + 64);
-    memcpy(bad, text, la);
-    memcpy(bad + la, text + le, written - le);
-    assert_int_equal(pf_detector_load_buffer(bad, written - (le - la), &back), PF_ERR_PARSE);
     const char *pools[] = {"rerank 0 1.6 1 0.7\n", "rerank 12.5 1.6 1 0.7\n", "rerank 5000 1.6 1 0.7\n",
                            "rerank 60 1.6 1\n", "rerank 60 nan 1 0.7\n"};
-    for (size_t k = 0; k < sizeof pools / sizeof pools[0]; k++) {
-        size_t n = strlen(pools[k]);
-        memcpy(bad, text, la);
-        memcpy(bad + la, pools[k], n);
-        memcpy(bad + la + n, text + le, written - le);
-        assert_int_not_equal(pf_detector_load_buffer(bad, la + n + written - le, &back), PF_OK);
-    }
-    size_t base_size;
-    assert_int_equal(pf_detector_save_size(base, &base_size), PF_OK);
-    char *plain = malloc(base_size + 64);
-    assert_int_equal(pf_detector_save_buffer(base, plain, base_size, &written), PF_OK);
-    char *th = strstr(plain, "threshold ");
-    assert_non_null(th);
-    size_t ta = (size_t)(th - plain);
-    const char *lone = "rerank 60 1.6 1 0.7\n";
-    memcpy(bad, plain, ta);
-    memcpy(bad + ta, lone, strlen(lone));
-    memcpy(bad + ta + strlen(lone), plain + ta, written - ta);
-    assert_int_equal(pf_detector_load_buffer(bad, written + strlen(lone), &back), PF_ERR_PARSE);
+    refuses_lines(text, written, "rerank 60 ", pools, sizeof pools / sizeof pools[0], base,
+                  "rerank 60 1.6 1 0.7\n");
     /* A model wider than the features, or without the corner label; parameters out of range. */
     pf_svm_model *wide = small_reranker(555, "1 -1"), *unlabelled = small_reranker(554, "2 -1");
     with_reranker(base, wide, 60, 1.6, 1, 0, PF_ERR_MISMATCH);
@@ -707,10 +747,7 @@ static void test_reranker(void **state)
     pf_image_free(gray);
     pf_features_free(bank);
     free(px);
-    free(bad);
-    free(plain);
     free(text);
-    free(again);
     pf_svm_free(r);
     pf_svm_free(wide);
     pf_svm_free(unlabelled);
@@ -731,9 +768,7 @@ static pf_svm_model *small_typer(const char *labels, int max_index)
              "label %s\nnr_sv 1 1 1\nSV\n"
              "1 0.5 1:0.2 30:0.3 %d:0.1\n-1 0.7 5:0.4 200:0.2\n-0.5 -0.7 10:0.3 270:0.3\n",
              labels, max_index);
-    pf_svm_model *m = NULL;
-    assert_int_equal(pf_svm_load_buffer(text, strlen(text), &m), PF_OK);
-    return m;
+    return svm_from_text(text);
 }
 
 static pf_detector *with_types(const pf_detector *base, const pf_svm_model *m, double margin,
@@ -743,11 +778,7 @@ static pf_detector *with_types(const pf_detector *base, const pf_svm_model *m, d
     assert_int_equal(pf_detector_describe(base, &desc), PF_OK);
     desc.type_svm = m;
     desc.type_margin = margin;
-    pf_detector *d = (pf_detector *)(void *)&desc; /* must come back NULL on failure */
-    assert_int_equal(pf_detector_new(&desc, &d), want);
-    if (want != PF_OK)
-        assert_null(d);
-    return d;
+    return detector_from(&desc, want);
 }
 
 /* The type rule, from exact decision values: the class that wins each of its pairwise
@@ -794,49 +825,19 @@ static void test_part_types(void **state)
     pf_detector *d = with_types(plain, small, 0.25, PF_OK);
 
     /* Through a buffer and back: the same bytes and margin. */
-    size_t need, written, again_len;
-    assert_int_equal(pf_detector_save_size(d, &need), PF_OK);
-    char *text = malloc(need), *again = malloc(need), *bad = malloc(need + 64);
-    assert_int_equal(pf_detector_save_buffer(d, text, need, &written), PF_OK);
+    size_t written;
+    char *text = round_trip(d, &written);
     pf_detector *back;
     assert_int_equal(pf_detector_load_buffer(text, written, &back), PF_OK);
-    assert_int_equal(pf_detector_save_buffer(back, again, need, &again_len), PF_OK);
-    assert_int_equal(again_len, written);
-    assert_memory_equal(again, text, written);
     pf_detector_desc desc;
     pf_detector_describe(back, &desc);
     assert_non_null(desc.type_svm);
     assert_true(desc.type_margin == 0.25);
     pf_detector_free(back);
     /* Its line without its section, its section without its line, bad lines: refused. */
-    char *line = strstr(text, "types 0.25\n");
-    assert_non_null(line);
-    size_t la = (size_t)(line - text), le = la + strlen("types 0.25\n");
-    memcpy(bad, text, la);
-    memcpy(bad + la, text + le, written - le);
-    assert_int_equal(pf_detector_load_buffer(bad, written - (le - la), &back), PF_ERR_PARSE);
     const char *lines[] = {"types -1\n", "types nan\n", "types\n", "types 1 2\n", "types inf\n"};
-    for (size_t k = 0; k < sizeof lines / sizeof lines[0]; k++) {
-        size_t n = strlen(lines[k]);
-        memcpy(bad, text, la);
-        memcpy(bad + la, lines[k], n);
-        memcpy(bad + la + n, text + le, written - le);
-        assert_int_not_equal(pf_detector_load_buffer(bad, la + n + written - le, &back), PF_OK);
-    }
-    char *section = strstr(text, "section type_svm ");
-    assert_non_null(section);
-    size_t plain_len;
-    assert_int_equal(pf_detector_save_size(plain, &plain_len), PF_OK);
-    char *untyped = malloc(plain_len + 64);
-    assert_int_equal(pf_detector_save_buffer(plain, untyped, plain_len, &written), PF_OK);
-    char *th = strstr(untyped, "threshold ");
-    assert_non_null(th);
-    size_t ta = (size_t)(th - untyped);
-    const char *lone = "types 0.5\n";
-    memcpy(bad, untyped, ta);
-    memcpy(bad + ta, lone, strlen(lone));
-    memcpy(bad + ta + strlen(lone), untyped + ta, written - ta);
-    assert_int_equal(pf_detector_load_buffer(bad, written + strlen(lone), &back), PF_ERR_PARSE);
+    refuses_lines(text, written, "types 0.25\n", lines, sizeof lines / sizeof lines[0], plain, "types 0.5\n");
+    assert_non_null(strstr(text, "section type_svm "));
     /* Margins out of range; models that cannot type the cube's points. */
     with_types(plain, small, -0.1, PF_ERR_ARG);
     with_types(plain, small, NAN, PF_ERR_ARG);
@@ -932,10 +933,7 @@ static void test_part_types(void **state)
     free(x);
     free(at);
     free(px);
-    free(untyped);
-    free(bad);
     free(text);
-    free(again);
     pf_svm_free(small);
     pf_svm_free(odd);
     pf_svm_free(wide);
