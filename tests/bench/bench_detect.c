@@ -98,12 +98,20 @@ int main(void)
     bench_print("heatmap.shortcut_pixels_scored", passed / n_heat);
 
     /* The detector end to end on 640x480 scenes: median and worst over several, one thread;
-     * then the same scenes with the levels on two threads (wall time, side by side). */
+     * then the same scenes with the levels on two threads (wall time, side by side); and with
+     * the candidates untyped, at the same K and at the K of 12 detection had before the part
+     * types. */
     enum { N_DET = 9 };
-    double times[N_DET], times2[N_DET], stage[5] = {0};
-    pf_detect_options two;
+    double times[N_DET], times2[N_DET], untyped[N_DET], untyped12[N_DET], stage[5] = {0};
+    double search_untyped = 0;
+    pf_detect_options two, plain, plain12;
     pf_detect_options_default(&two);
     two.threads = 2;
+    pf_detect_options_default(&plain);
+    plain.part_types = 0;
+    plain12 = plain;
+    plain12.max_candidates = 12;
+    plain12.extra_candidates = 18;
     for (int s = 0; s < N_DET; s++) {
         pf_synth_truth truth;
         uint8_t *px = scene(600 + (uint64_t)s, &truth);
@@ -124,6 +132,17 @@ int main(void)
         stage[3] += r->timing.search_ms;
         stage[4] += r->n_levels;
         pf_detections_free(r);
+        t0 = bench_now_ms();
+        if (pf_detect(det, &v, &plain, &r) != PF_OK)
+            return 1;
+        untyped[s] = bench_now_ms() - t0;
+        search_untyped += r->timing.search_ms;
+        pf_detections_free(r);
+        t0 = bench_now_ms();
+        if (pf_detect(det, &v, &plain12, &r) != PF_OK)
+            return 1;
+        untyped12[s] = bench_now_ms() - t0;
+        pf_detections_free(r);
         free(px);
     }
     qsort(times, N_DET, sizeof times[0], compare_double);
@@ -137,6 +156,12 @@ int main(void)
     qsort(times2, N_DET, sizeof times2[0], compare_double);
     bench_print("detect.vga_2threads_ms", times2[N_DET / 2]);
     bench_print("detect.threads_speedup", times[N_DET / 2] / times2[N_DET / 2]);
+    qsort(untyped, N_DET, sizeof untyped[0], compare_double);
+    qsort(untyped12, N_DET, sizeof untyped12[0], compare_double);
+    bench_print("detect.vga_untyped_ms", untyped[N_DET / 2]);
+    bench_print("detect.vga_untyped_search_ms", search_untyped / N_DET);
+    bench_print("detect.types_search_speedup", search_untyped / stage[3]);
+    bench_print("detect.vga_untyped_k12_ms", untyped12[N_DET / 2]);
     pf_features_free(bank);
     pf_detector_free(det);
     return 0;
