@@ -76,10 +76,14 @@ static int add_annotations(examples *e, const char *spec, size_t *skipped)
 
 /* n synthetic scenes' cubes, small images (only the corners are wanted), with the corners
  * hidden by the frame or by other boxes missing. */
-static int add_synthetic(examples *e, size_t n, uint64_t seed)
+static int add_synthetic(examples *e, size_t n, uint64_t seed, double min_focal, double max_focal)
 {
     pf_synth_params sp;
     pf_synth_params_default(&sp);
+    if (min_focal > 0)
+        sp.min_focal = min_focal;
+    if (max_focal > 0)
+        sp.max_focal = max_focal;
     sp.width = 160;
     sp.height = 120;
     sp.effects = 0;
@@ -122,6 +126,8 @@ static void train_usage(FILE *to)
             "  --data ANN         annotations, images FIRST..LAST only (repeatable)\n"
             "  --synth N          N synthetic scenes from pf_synth (default 0)\n"
             "  --seed S           their first seed (default 1)\n"
+            "  --focal MIN,MAX    their focal lengths over the shorter side (pf_synth's default\n"
+            "                     0.9,6; smaller is stronger perspective)\n"
             "  --dim 2|3          a 2D template or a 3D model (affine camera)\n"
             "  --unweighted       one variance for all points (S = identity)\n"
             "  --iterations N     EM iterations at most (default 200)\n"
@@ -135,6 +141,7 @@ int cmd_train_shape(int argc, char **argv)
     size_t n_data = 0, synth = 0;
     unsigned long long seed = 1;
     int dim = 0, iterations = 200, weighted = 1;
+    double min_focal = 0, max_focal = 0;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
         if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
@@ -148,6 +155,13 @@ int cmd_train_shape(int argc, char **argv)
             synth = strtoull(v, NULL, 10), i++;
         } else if (v && !strcmp(a, "--seed")) {
             seed = strtoull(v, NULL, 10), i++;
+        } else if (v && !strcmp(a, "--focal")) {
+            if (sscanf(v, "%lf,%lf", &min_focal, &max_focal) != 2 || !(min_focal >= 0.5) ||
+                !(max_focal >= min_focal) || max_focal > 50) {
+                fprintf(stderr, "partfit train-shape: --focal wants MIN,MAX with 0.5 <= MIN <= MAX <= 50\n");
+                return 2;
+            }
+            i++;
         } else if (v && !strcmp(a, "--dim")) {
             dim = atoi(v), i++;
         } else if (v && !strcmp(a, "--iterations")) {
@@ -173,7 +187,7 @@ int cmd_train_shape(int argc, char **argv)
         rc = add_annotations(&ex, data[k], &skipped);
     size_t from_files = ex.n;
     if (rc == 0 && synth > 0)
-        rc = add_synthetic(&ex, synth, (uint64_t)seed);
+        rc = add_synthetic(&ex, synth, (uint64_t)seed, min_focal, max_focal);
     if (rc != 0) {
         free(ex.items);
         return 1;

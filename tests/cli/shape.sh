@@ -11,6 +11,15 @@ trap 'rm -rf "$tmp"' EXIT
 grep -q "2D model of 7 points" "$tmp/train.txt"
 grep -q "3D model of 7 points" "$tmp/train.txt"
 head -1 "$tmp/c2.shape" | grep -qx "partfit-shape 1"
+# Scenes of stronger perspective (--focal) fit an affine camera worse: larger variances, so a
+# smaller missing-point penalty mu. Bad ranges are refused.
+"$tool" train-shape --synth 60 --seed 3 --dim 3 --focal 0.5,1 --out "$tmp/c3f.shape" > /dev/null
+mu() { sed -n 's/^missing_penalty //p' "$1"; }
+awk -v a="$(mu "$tmp/c3f.shape")" -v b="$(mu "$tmp/c3.shape")" 'BEGIN { exit !(a < b) }'
+for bad in 0.4,2 3,2 1 1,60; do
+    if "$tool" train-shape --synth 5 --dim 3 --focal "$bad" --out "$tmp/x.shape" 2>"$tmp/err"; then exit 1; fi
+    grep -q "focal" "$tmp/err"
+done
 
 # A cube's 7 corners (front vertex, then the outline counter-clockwise on screen), shifted
 # and scaled, among clutter: fit finds exactly them, with every model.
