@@ -1041,9 +1041,11 @@ PF_API double pf_search_count(size_t m, size_t n, size_t max_missing);
  *     threshold <objective>               the default detection threshold (optional: the
  *                                         search's default when absent)
  *     rerank <pool> <context> <scale> <offset>   the re-ranker's parameters (with its section)
+ *     types <margin>                      the part-type SVM's margin (with its section)
  *     section corner_svm <bytes>          then exactly that many bytes: a libsvm model
  *     section prefilter_svm <bytes>       likewise (optional: no cascade without it)
  *     section rerank_svm <bytes>          likewise (optional: the re-ranker)
+ *     section type_svm <bytes>            likewise (optional: the part types)
  *     section shape <bytes>               a partfit-shape file; one or more
  *     end
  *
@@ -1060,6 +1062,14 @@ PF_API double pf_search_count(size_t m, size_t n, size_t max_missing);
  * margins, which the threshold is set for). Loading checks that the re-ranker is a two-class
  * model with label 1 over 2 x dim features that uses some of the second descriptor's
  * (PF_ERR_MISMATCH).
+ *
+ * The part types: a cube's corners do not look alike (the front vertex a Y junction, the
+ * joined outline corners arrows, the far ones L's), and the search tries a typed candidate
+ * only as a model point of its type. So a bundle may hold a classifier of a candidate's level
+ * descriptor into the shape models' part types (partfit train-types); each level's candidates
+ * take the class that wins every pairwise decision by more than the margin, else stay any
+ * type (-1). Loading checks that each of its labels is the type of some shape point, that it
+ * fits the feature bank and has a fast mode (PF_ERR_MISMATCH).
  */
 typedef struct pf_detector pf_detector;
 
