@@ -40,6 +40,22 @@ static pf_detector *load_default(void)
     return d;
 }
 
+/* A rendered scene (pf_synth's defaults at this size) as RGB pixels, which the caller frees,
+ * and a view of them. */
+static uint8_t *rendered_scene(uint64_t seed, size_t width, size_t height, pf_image_view *view)
+{
+    pf_synth_params sp;
+    pf_synth_params_default(&sp);
+    sp.width = width;
+    sp.height = height;
+    uint8_t *px = malloc(width * height * 3);
+    assert_non_null(px);
+    pf_synth_truth truth;
+    assert_int_equal(pf_synth_render(&sp, seed, PF_RGB8, px, width * 3, &truth), PF_OK);
+    *view = (pf_image_view){px, width, height, width * 3, PF_RGB8};
+    return px;
+}
+
 /* ---- bundles ---------------------------------------------------------------------------- */
 
 static void test_bundle_round_trip(void **state)
@@ -386,14 +402,8 @@ static void test_threads_share_a_detector(void **state)
 {
     (void)state;
     pf_detector *d = load_default();
-    pf_synth_params sp;
-    pf_synth_params_default(&sp);
-    sp.width = 256;
-    sp.height = 192;
-    uint8_t *px = malloc(256 * 192 * 3);
-    pf_synth_truth truth;
-    assert_int_equal(pf_synth_render(&sp, 4242, PF_RGB8, px, 256 * 3, &truth), PF_OK);
-    pf_image_view v = {px, 256, 192, 256 * 3, PF_RGB8};
+    pf_image_view v;
+    uint8_t *px = rendered_scene(4242, 256, 192, &v);
     pf_detections *alone;
     assert_int_equal(pf_detect(d, &v, NULL, &alone), PF_OK);
     job jobs[4];
@@ -422,15 +432,10 @@ static void test_levels_on_threads(void **state)
 {
     (void)state;
     pf_detector *d = load_default();
-    pf_synth_params sp;
-    pf_synth_params_default(&sp);
-    uint8_t *px = malloc(sp.width * sp.height * 3);
     size_t found = 0;
     for (int scene = 0; scene < 2; scene++) {
-        pf_synth_truth truth;
-        assert_int_equal(pf_synth_render(&sp, scene == 0 ? 23 : 4242, PF_RGB8, px, sp.width * 3, &truth),
-                         PF_OK);
-        pf_image_view v = {px, sp.width, sp.height, sp.width * 3, PF_RGB8};
+        pf_image_view v;
+        uint8_t *px = rendered_scene(scene == 0 ? 23 : 4242, 640, 480, &v);
         pf_detect_options o;
         pf_detect_options_default(&o);
         o.keep_heatmap = 1;
@@ -461,13 +466,13 @@ static void test_levels_on_threads(void **state)
             pf_detections_free(many);
         }
         pf_detections_free(one);
+        free(px);
     }
     assert_true(found >= 1); /* the demo scene's cube: the comparison covers objects */
     /* A work limit too small for a level's search: an error, and no result. */
     {
-        pf_synth_truth truth;
-        assert_int_equal(pf_synth_render(&sp, 23, PF_RGB8, px, sp.width * 3, &truth), PF_OK);
-        pf_image_view v = {px, sp.width, sp.height, sp.width * 3, PF_RGB8};
+        pf_image_view v;
+        uint8_t *px = rendered_scene(23, 640, 480, &v);
         pf_detect_options o;
         pf_detect_options_default(&o);
         o.max_search_fits = 10;
@@ -475,8 +480,8 @@ static void test_levels_on_threads(void **state)
         pf_detections *r = (pf_detections *)1;
         assert_int_equal(pf_detect(d, &v, &o, &r), PF_ERR_LIMIT);
         assert_null(r);
+        free(px);
     }
-    free(px);
     pf_detector_free(d);
 }
 
@@ -486,14 +491,8 @@ static void test_level_candidates(void **state)
 {
     (void)state;
     pf_detector *d = load_default();
-    pf_synth_params sp;
-    pf_synth_params_default(&sp);
-    sp.width = 320;
-    sp.height = 240;
-    uint8_t *px = malloc(sp.width * sp.height * 3);
-    pf_synth_truth truth;
-    assert_int_equal(pf_synth_render(&sp, 77, PF_RGB8, px, sp.width * 3, &truth), PF_OK);
-    pf_image_view v = {px, sp.width, sp.height, sp.width * 3, PF_RGB8};
+    pf_image_view v;
+    uint8_t *px = rendered_scene(77, 320, 240, &v);
     pf_detect_options o;
     pf_detect_options_default(&o);
     o.min_size = o.max_size = 80.0 / 240; /* one level, at scale 1 */
@@ -515,7 +514,7 @@ static void test_level_candidates(void **state)
             assert_true(c[k].confidence <= c[k - 1].confidence);
     }
     assert_non_null(heat);
-    assert_int_equal(heat->width, (sp.width + o.step - 1) / o.step);
+    assert_int_equal(heat->width, (v.width + o.step - 1) / o.step);
     pf_image_free(heat);
     assert_int_equal(pf_detector_level_candidates(d, gray, NULL, n, c, &got, NULL), PF_OK);
     assert_int_equal(pf_detector_level_candidates(NULL, gray, &o, n, c, &got, NULL), PF_ERR_NULL);
@@ -677,12 +676,8 @@ static void test_reranker(void **state)
     /* Detection: at most the level's candidates, the re-ranker's order within each level, and
      * its calibration applied (offset and scale move every confidence alike); the same on
      * threads. */
-    pf_synth_params sp;
-    pf_synth_params_default(&sp);
-    uint8_t *px = malloc(sp.width * sp.height * 3);
-    pf_synth_truth truth;
-    assert_int_equal(pf_synth_render(&sp, 23, PF_RGB8, px, sp.width * 3, &truth), PF_OK);
-    pf_image_view v = {px, sp.width, sp.height, sp.width * 3, PF_RGB8};
+    pf_image_view v;
+    uint8_t *px = rendered_scene(23, 640, 480, &v);
     pf_detect_options o;
     pf_detect_options_default(&o);
     pf_detections *plain_r, *one, *shifted, *threaded;
@@ -713,7 +708,7 @@ static void test_reranker(void **state)
     for (size_t k = 1; k < one->n_candidates; k++)
         descending += one->candidates[k].confidence <= one->candidates[k - 1].confidence;
     assert_true(descending + one->n_levels >= one->n_candidates);
-    check_objects(one, sp.width, sp.height);
+    check_objects(one, v.width, v.height);
     pf_detections_free(plain_r);
     pf_detections_free(one);
     pf_detections_free(shifted);
@@ -850,14 +845,8 @@ static void test_part_types(void **state)
     /* The shipped SVM on a level: each candidate's type follows the rule, computed here from
      * the descriptors and exact decision values; without types every candidate is any type,
      * at the same place with the same confidence. */
-    pf_synth_params sp;
-    pf_synth_params_default(&sp);
-    sp.width = 320;
-    sp.height = 240;
-    uint8_t *px = malloc(sp.width * sp.height * 3);
-    pf_synth_truth truth;
-    assert_int_equal(pf_synth_render(&sp, 77, PF_RGB8, px, sp.width * 3, &truth), PF_OK);
-    pf_image_view v = {px, sp.width, sp.height, sp.width * 3, PF_RGB8};
+    pf_image_view v;
+    uint8_t *px = rendered_scene(77, 320, 240, &v);
     pf_image *gray;
     assert_int_equal(pf_intensity(&v, &gray), PF_OK);
     pf_detect_options o;
