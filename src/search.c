@@ -398,6 +398,17 @@ static void subset_fill(const pf_shape *shape, uint32_t mask, pf__subset *e)
     }
 }
 
+/* Point j's cap below rank r, for r rising through a loop: *pos (from 0) follows r along j's
+ * list instead of searching it anew (compat_after and cap_of in one). */
+static double cap_after(const search *s, size_t j, size_t r, size_t *pos)
+{
+    const size_t *a = s->compat + j * s->n;
+    size_t len = s->compat_len[j];
+    while (*pos < len && a[*pos] <= r)
+        ++*pos;
+    return cap_of(s, (list){a + *pos, len - *pos});
+}
+
 /* The model side of the fit of a set of points: from the model's table, or a small cache. */
 static const pf__subset *subset_of(search *s, uint32_t mask, pf__subset *scratch)
 {
@@ -1087,16 +1098,60 @@ typedef struct hyp {
     size_t n_others;
     size_t other[PF_MAX_PARTS];
     double g_fixed[PF_MAX_PARTS]; /* caps of the others already dependent, else NAN */
+    /* From prepare_hyp, what does not depend on the last member z = z1 + u: the parts of the
+     * seed's map L and of the orientation triangle's image B that the other members make (u
+     * adds u times the tuple's last row to each), each other point's predicted place less u
+     * times its last coefficient, and its floor if it is dependent (SIZE_MAX: the last
+     * member's rank). Summed in the order a whole product would be, so the same numbers. */
+    const cand *z1;
+    double L0[2][3], B0[2][2], P0[PF_MAX_PARTS][2];
+    size_t floor_rank[PF_MAX_PARTS];
 } hyp;
 
 static void prepare_hyp(search *s, const seed *sd, hyp *h)
 {
-    size_t points[4];
-    for (size_t k = 0; k < s->dim; k++)
+    size_t d = s->dim, points[4];
+    for (size_t k = 0; k < d; k++)
         points[k] = sd->point[k];
-    points[s->dim] = h->j;
+    points[d] = h->j;
     h->prepared = true;
     h->tp = tuple_of(s, points);
+    if (!h->tp || !h->tp->ok)
+        return;
+    const pf__tuple *tp = h->tp;
+    const cand *z1 = h->z1 = &s->c[sd->rank[0]];
+    double Zd[2][3] = {{0}};
+    for (size_t k = 0; k + 1 < d; k++) {
+        Zd[0][k] = s->c[sd->rank[k + 1]].x - z1->x;
+        Zd[1][k] = s->c[sd->rank[k + 1]].y - z1->y;
+    }
+    for (size_t row = 0; row < 2; row++) {
+        for (size_t a = 0; a < 3; a++) {
+            double v = 0;
+            if (a < d)
+                for (size_t k = 0; k + 1 < d; k++)
+                    v += Zd[row][k] * tp->Einv[k][a];
+            h->L0[row][a] = v;
+        }
+        for (size_t col = 0; col < 2; col++) {
+            double v = 0;
+            for (size_t k = 0; k + 1 < d; k++)
+                v += Zd[row][k] * tp->G[k][col];
+            h->B0[row][col] = v;
+        }
+    }
+    for (size_t i = 0; i < h->n_others; i++) {
+        size_t q = h->other[i];
+        double px = z1->x, py = z1->y;
+        for (size_t k = 0; k + 1 < d; k++) {
+            px += Zd[0][k] * tp->coef[q][k];
+            py += Zd[1][k] * tp->coef[q][k];
+        }
+        h->P0[i][0] = px;
+        h->P0[i][1] = py;
+        size_t u = sd->level[q];
+        h->floor_rank[i] = u > 0 ? sd->rank[u - 1] : SIZE_MAX;
+    }
 }
 
 /* node()'s scale bounds for a complete seed, whose map interpolates its members (residual 0):
@@ -1113,25 +1168,31 @@ static bool seed_scale_bounds(const search *s, double lambda, double gamma, doub
     return !s->scale_range || scale_range_bounds(s, lambda, gamma, abar, 0, dmax, smax);
 }
 
-/* Can a complete seed still lead to an assignment at least as good as the best? node()'s
- * bounds at the seed, with its map interpolated from the tuple table (L = Zd Einv, Zd the image
- * edges from the first member z1) and each other point's disc looked up in turn, stopping as
- * soon as the bound falls short. g holds the others' confidence caps (spoilt), floor_rank their
- * floors, base the members' part. True when it cannot tell (no finite best, a loose fit). */
-static bool seed_check(search *s, const cand *z1, const double Zd[2][3], const pf__tuple *tp,
-                       size_t n_others, const size_t *other, const size_t *floor_rank,
-                       double base, double ub, double *g)
+/* Can the seed completed by candidate r as hypothesis h still lead to an assignment at least as
+ * good as the best? node()'s bounds at the seed, with its map interpolated from the tuple table
+ * (L = Zd Einv, Zd the image edges from the first member z1; r at z1 + u) and each other
+ * point's disc looked up in turn, stopping as soon as the bound falls short. g holds the
+ * others' confidence caps (spoilt), base the members' part. True when it cannot tell (no
+ * finite best, a loose fit). */
+static bool seed_may_win(search *s, const seed *sd, hyp *h, size_t r, double base, double ub,
+                         double *g)
 {
-    size_t d = s->dim;
     double bound = bound_of(s), tol = tol_of(bound);
     if (!isfinite(bound))
         return true;
+    if (!h->prepared)
+        prepare_hyp(s, sd, h);
+    const pf__tuple *tp = h->tp;
+    if (!tp || !tp->ok)
+        return true;
+    size_t d = s->dim, n_others = h->n_others;
+    const cand *z1 = h->z1;
+    const double u[2] = {s->c[r].x - z1->x, s->c[r].y - z1->y};
     s->fits++; /* the seed's interpolating map */
     double L[2][3] = {{0}};
     for (size_t row = 0; row < 2; row++)
         for (size_t a = 0; a < d; a++)
-            for (size_t k = 0; k < d; k++)
-                L[row][a] += Zd[row][k] * tp->Einv[k][a];
+            L[row][a] = h->L0[row][a] + u[row] * tp->Einv[d - 1][a];
     double fro2, prod = pf__map_area(d, (const double(*)[3])L, &fro2);
     double abar = 0.5 * sqrt(fro2 + 2 * prod) * (1 + 1e-12) + 1e-300;
     double gamma = ub - bound + tol, lambda = tp->lambda, dmax, smax;
@@ -1140,11 +1201,10 @@ static bool seed_check(search *s, const cand *z1, const double Zd[2][3], const p
     if (!isfinite(smax))
         return true;
     if (s->shape->orient_sign != 0) {
-        double B[2][2] = {{0}};
+        double B[2][2];
         for (size_t row = 0; row < 2; row++)
             for (size_t col = 0; col < 2; col++)
-                for (size_t k = 0; k < d; k++)
-                    B[row][col] += Zd[row][k] * tp->G[k][col];
+                B[row][col] = h->B0[row][col] + u[row] * tp->G[d - 1][col];
         double det = B[0][0] * B[1][1] - B[0][1] * B[1][0];
         int o = det > 0 ? 1 : det < 0 ? -1 : 0;
         if (o != s->shape->orient_sign) {
@@ -1164,18 +1224,16 @@ static bool seed_check(search *s, const cand *z1, const double Zd[2][3], const p
     double K = (double)n_others, value[PF_MAX_PARTS];
     memcpy(value, g, n_others * sizeof *g);
     for (size_t i = 0; i < n_others; i++) {
-        size_t q = other[i];
-        double px = z1->x, py = z1->y;
-        for (size_t k = 0; k < d; k++) {
-            px += Zd[0][k] * tp->coef[q][k];
-            py += Zd[1][k] * tp->coef[q][k];
-        }
+        size_t q = h->other[i];
+        double px = h->P0[i][0] + u[0] * tp->coef[q][d - 1];
+        double py = h->P0[i][1] + u[1] * tp->coef[q][d - 1];
         /* Each point the completion adds raises the residual by at least w e^2 / (1 + K w h)
          * (the fit's curvature shared among the K points it may add), so its chi2 by that over
          * S_max at least (see node()). */
         double w = s->shape->weight[q], wh = w * tp->q[q] - 1, cap;
         double pen = w / (2 * smax * (1 + K * wh)) * (1 - 1e-9);
-        value[i] = best_in_disc(s, q, floor_rank[i], px, py, budget * tp->q[q], pen, &cap);
+        size_t floor_rank = h->floor_rank[i] == SIZE_MAX ? r : h->floor_rank[i];
+        value[i] = best_in_disc(s, q, floor_rank, px, py, budget * tp->q[q], pen, &cap);
         if (base + completion(value, n_others, s->kleft, s->mu) < bound - tol)
             return false;
         if (cap < g[i]) {
@@ -1198,32 +1256,6 @@ static bool seed_check(search *s, const cand *z1, const double Zd[2][3], const p
         !s->accept_near((const double(*)[3])L, dmax * (1 + 1e-9), s->accept_user))
         return false;
     return true;
-}
-
-/* The seed completed by candidate r as hypothesis h (see seed_check). */
-static bool seed_may_win(search *s, const seed *sd, hyp *h, size_t r, double base,
-                         double ub, double *g)
-{
-    if (!isfinite(bound_of(s)))
-        return true;
-    if (!h->prepared)
-        prepare_hyp(s, sd, h);
-    if (!h->tp || !h->tp->ok)
-        return true;
-    size_t d = s->dim, floor_rank[PF_MAX_PARTS];
-    const cand *z1 = &s->c[sd->rank[0]];
-    double Zd[2][3] = {{0}};
-    for (size_t k = 0; k < d; k++) {
-        const cand *c = &s->c[k + 1 < d ? sd->rank[k + 1] : r];
-        Zd[0][k] = c->x - z1->x;
-        Zd[1][k] = c->y - z1->y;
-    }
-    for (size_t i = 0; i < h->n_others; i++) {
-        size_t u = sd->level[h->other[i]];
-        floor_rank[i] = u > 0 ? sd->rank[u - 1] : r;
-    }
-    return seed_check(s, z1, (const double(*)[3])Zd, h->tp, h->n_others, h->other, floor_rank,
-                      base, ub, g);
 }
 
 /* The seed's last member: every candidate ranked below the others, as every model point still
@@ -1253,7 +1285,7 @@ static void last_level(search *s, state *st, seed *sd)
     }
     if (nh == 0)
         return;
-    size_t start = sd->rank[d - 1] + 1, limit = member_limit(s, d);
+    size_t start = sd->rank[d - 1] + 1, limit = member_limit(s, d), pos[PF_MAX_PARTS] = {0};
     double base_miss = -s->mu * (double)st->n_missing;
     for (size_t r = start; r < limit && !over_limit(s); r++) {
         if (s->used[r] || !within_extent(s, st->assign, r))
@@ -1266,7 +1298,7 @@ static void last_level(search *s, state *st, seed *sd)
         double next = r + 1 < s->n ? s->beta * s->c[r + 1].conf : -INFINITY;
         for (size_t q = 0; q < m; q++)
             if (st->assign[q] == UNDECIDED && !sd->level[q])
-                after[q] = s->untyped ? next : cap_of(s, compat_after(s, q, true, r));
+                after[q] = s->untyped ? next : cap_after(s, q, r, &pos[q]);
         for (size_t k = 0; k < nh; k++) {
             hyp *h = &H[k];
             double *g = g_all[k];
@@ -1348,6 +1380,7 @@ static void seed_level(search *s, state *st, seed *sd)
             indep[n_indep++] = j;
     }
     size_t start = t == 0 ? 0 : sd->rank[t - 1] + 1, limit = member_limit(s, t);
+    size_t pos[PF_MAX_PARTS] = {0};
     for (size_t r = start; r < limit && !over_limit(s); r++) {
         if (s->count_only && s->prefixes > s->count_cap)
             return;
@@ -1356,7 +1389,7 @@ static void seed_level(search *s, state *st, seed *sd)
         /* Caps of the independent points below r (members are above r: all unused here). */
         double after[PF_MAX_PARTS];
         for (size_t i = 0; i < n_indep; i++)
-            after[indep[i]] = cap_of(s, compat_after(s, indep[i], true, r));
+            after[indep[i]] = cap_after(s, indep[i], r, &pos[i]);
         double bound = bound_of(s), tol = tol_of(bound);
         double best_ub = -INFINITY, ub_of[PF_MAX_PARTS];
         for (size_t i = 0; i < n_indep; i++) {
