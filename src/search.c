@@ -1097,7 +1097,6 @@ typedef struct hyp {
     const pf__tuple *tp;
     size_t n_others;
     size_t other[PF_MAX_PARTS];
-    double g_fixed[PF_MAX_PARTS]; /* caps of the others already dependent, else NAN */
     /* From prepare_hyp, what does not depend on the last member z = z1 + u: the parts of the
      * seed's map L and of the orientation triangle's image B that the other members make (u
      * adds u times the tuple's last row to each), each other point's predicted place less u
@@ -1263,7 +1262,15 @@ static bool seed_may_win(search *s, const seed *sd, hyp *h, size_t r, double bas
 static void last_level(search *s, state *st, seed *sd)
 {
     size_t m = s->m, d = s->dim;
+    size_t start = sd->rank[d - 1] + 1, limit = member_limit(s, d), pos[PF_MAX_PARTS] = {0};
+    if (start >= limit)
+        return; /* no candidate left to complete the seed (a sixth of the prefixes) */
     s->kleft = s->max_missing - st->n_missing;
+    /* Caps of the points already dependent, fixed for this level. */
+    double fixed_cap[PF_MAX_PARTS];
+    for (size_t q = 0; q < m; q++)
+        if (st->assign[q] == UNDECIDED && sd->level[q])
+            fixed_cap[q] = cap_of(s, compat_after(s, q, true, sd->rank[sd->level[q] - 1]));
     hyp H[PF_MAX_PARTS];
     size_t nh = 0;
     for (size_t j = 0; j < m; j++) {
@@ -1274,18 +1281,12 @@ static void last_level(search *s, state *st, seed *sd)
         h->prepared = false;
         h->tp = NULL;
         h->n_others = 0;
-        for (size_t q = 0; q < m; q++) {
-            if (st->assign[q] != UNDECIDED || q == j)
-                continue;
-            h->other[h->n_others++] = q;
-            h->g_fixed[q] = sd->level[q]
-                                ? cap_of(s, compat_after(s, q, true, sd->rank[sd->level[q] - 1]))
-                                : NAN;
-        }
+        for (size_t q = 0; q < m; q++)
+            if (st->assign[q] == UNDECIDED && q != j)
+                h->other[h->n_others++] = q;
     }
     if (nh == 0)
         return;
-    size_t start = sd->rank[d - 1] + 1, limit = member_limit(s, d), pos[PF_MAX_PARTS] = {0};
     double base_miss = -s->mu * (double)st->n_missing;
     for (size_t r = start; r < limit && !over_limit(s); r++) {
         if (s->used[r] || !within_extent(s, st->assign, r))
@@ -1304,7 +1305,7 @@ static void last_level(search *s, state *st, seed *sd)
             double *g = g_all[k];
             for (size_t i = 0; i < h->n_others; i++) {
                 size_t q = h->other[i];
-                g[i] = sd->level[q] ? h->g_fixed[q] : after[q];
+                g[i] = sd->level[q] ? fixed_cap[q] : after[q];
             }
             ub_of[k] = base + completion(g, h->n_others, s->kleft, s->mu);
             if (ub_of[k] > best_ub)
