@@ -39,7 +39,20 @@ struct pf_feature_map {
     float *channels[3];          /* blurred channels, padded by margin zeros */
     float *magnitude;            /* blurred |g|: channels[0], or its own buffer (oriented) */
     ptrdiff_t *offsets;          /* [k * R + (r - 1)]: sample offsets in the padded buffer */
+    /* With pf__feature_map_split(map, step): the same planes again with their columns split by
+     * phase (column mod step, each phase a plane of split_width columns, one after another),
+     * so that the pixels x, x + step, ... of a row lie side by side and a chunk computes
+     * LANES of them at once. */
+    size_t split_step, split_width;
+    float *split_channels[3], *split_magnitude;
+    ptrdiff_t *split_offsets;
 };
+
+/* The planes a chunk reads: the padded ones or their split copies. */
+typedef struct planes {
+    const float *channels[3], *magnitude;
+    const ptrdiff_t *offsets;
+} planes;
 
 void pf_feature_params_default(pf_feature_params *params)
 {
@@ -319,6 +332,19 @@ enum pf_status pf_features_reference(const pf_features *f, const pf_image *inten
 
 /* ---- the fast path ---------------------------------------------------------------------- */
 
+static void free_split(pf_feature_map *map)
+{
+    if (map->split_magnitude != map->split_channels[0])
+        free(map->split_magnitude);
+    for (int c = 0; c < 3; c++)
+        free(map->split_channels[c]);
+    free(map->split_offsets);
+    map->split_step = 0;
+    map->split_magnitude = map->split_channels[0] = map->split_channels[1] =
+        map->split_channels[2] = NULL;
+    map->split_offsets = NULL;
+}
+
 void pf_feature_map_free(pf_feature_map *map)
 {
     if (!map)
@@ -328,6 +354,7 @@ void pf_feature_map_free(pf_feature_map *map)
     for (int c = 0; c < 3; c++)
         free(map->channels[c]);
     free(map->offsets);
+    free_split(map);
     free(map);
 }
 
@@ -438,6 +465,55 @@ enum pf_status pf_feature_map_new(const pf_features *f, const pf_image *intensit
     return PF_OK;
 }
 
+enum pf_status pf__feature_map_split(pf_feature_map *map, size_t step)
+{
+    if (step == map->split_step)
+        return PF_OK;
+    if (step < 2 || step > LANES)
+        return PF_OK; /* the padded planes serve: a step of 1 reads them side by side */
+    const pf_features *f = map->features;
+    const size_t pw = map->padded_width, ph = map->padded_height, M = map->margin;
+    /* Each phase's columns, and LANES more so a chunk past the right edge reads inside. */
+    const size_t sw = (pw + step - 1) / step + LANES, phase = sw * ph, n = step * phase;
+    /* The rings' own magnitude plane, if they have one (oriented maps with rings). */
+    const bool own_magnitude = map->magnitude && map->magnitude != map->channels[0];
+    const size_t n_planes = f->n_channels + own_magnitude;
+    const float *from[4] = {map->channels[0], map->channels[1], map->channels[2], map->magnitude};
+    float *to[4] = {NULL, NULL, NULL, NULL};
+    ptrdiff_t *offsets = pf__malloc((size_t)f->params.n_directions * f->max_radius,
+                                    sizeof *offsets);
+    bool ok = offsets != NULL;
+    for (size_t c = 0; c < n_planes && ok; c++)
+        ok = (to[c] = pf__calloc(n, sizeof(float))) != NULL;
+    if (!ok) {
+        free(offsets);
+        for (size_t c = 0; c < 4; c++)
+            free(to[c]);
+        return PF_ERR_NOMEM;
+    }
+    for (size_t c = 0; c < n_planes; c++)
+        for (size_t y = 0; y < ph; y++)
+            for (size_t x = 0; x < pw; x++)
+                to[c][(x % step) * phase + y * sw + x / step] = from[c][y * pw + x];
+    /* A sample (dy, dx) of the pixel in padded column M + x, x a multiple of step, lies in
+     * phase (M + dx) mod step at column (M + dx) / step + x / step (M + dx >= 0). */
+    const int R = f->max_radius;
+    for (int k = 0; k < f->params.n_directions; k++)
+        for (int r = 1; r <= R; r++) {
+            size_t a = (size_t)((ptrdiff_t)M + f->sample_dx[k * R + r - 1]);
+            offsets[k * R + r - 1] = (ptrdiff_t)((a % step) * phase + a / step) +
+                                     (ptrdiff_t)f->sample_dy[k * R + r - 1] * (ptrdiff_t)sw;
+        }
+    free_split(map);
+    map->split_step = step;
+    map->split_width = sw;
+    map->split_offsets = offsets;
+    for (size_t c = 0; c < f->n_channels; c++)
+        map->split_channels[c] = to[c];
+    map->split_magnitude = own_magnitude ? to[n_planes - 1] : map->magnitude ? to[0] : NULL;
+    return PF_OK;
+}
+
 /* Vectors of 8 floats; a chunk of LANES pixels is NV of them side by side, which every
  * target handles well (AVX2 and AVX-512 as ymm registers, SSE and WebAssembly SIMD128 as
  * pairs). Each lane's arithmetic is the same whatever the vector width. */
@@ -451,17 +527,16 @@ typedef float v8_unaligned __attribute__((vector_size(8 * sizeof(float)), aligne
  * out[j * LANES + lane] before normalisation. n_channels is a constant at each call site so
  * the compiler specialises the loops. Every sum runs in registers: rays direction by
  * direction, then rings radius by radius over the magnitude channel. */
-static inline __attribute__((always_inline)) void chunk_kernel(const pf_feature_map *map,
-                                                               size_t base, float *out,
-                                                               size_t n_channels)
+static inline __attribute__((always_inline)) void chunk_kernel(const pf_features *f,
+                                                               const planes *pl, size_t base,
+                                                               float *out, size_t n_channels)
 {
-    const pf_features *f = map->features;
     const int R = f->max_radius, B = f->params.n_bands, D = f->params.n_directions;
-    const float *c0 = map->channels[0] + base;
-    const float *c1 = n_channels == 3 ? map->channels[1] + base : NULL;
-    const float *c2 = n_channels == 3 ? map->channels[2] + base : NULL;
+    const float *c0 = pl->channels[0] + base;
+    const float *c1 = n_channels == 3 ? pl->channels[1] + base : NULL;
+    const float *c2 = n_channels == 3 ? pl->channels[2] + base : NULL;
     for (int k = 0; k < D; k++) {
-        const ptrdiff_t *off = map->offsets + (size_t)k * R;
+        const ptrdiff_t *off = pl->offsets + (size_t)k * R;
         const float *steer = f->steer + 3 * k;
         for (int b = 0; b < B; b++) {
             v8 s0[NV] = {{0}}, s1[NV] = {{0}}, s2[NV] = {{0}};
@@ -485,11 +560,11 @@ static inline __attribute__((always_inline)) void chunk_kernel(const pf_feature_
             }
         }
     }
-    const float *mag = map->magnitude + base;
+    const float *mag = pl->magnitude + base;
     for (int i = 0, r = 1; i < f->params.n_rings; i++) {
         v8 even[NV] = {{0}}, odd[NV] = {{0}}; /* two chains hide the add latency */
         for (; r <= R && f->ring_of_radius[r - 1] == i; r++) {
-            const ptrdiff_t *off = map->offsets + (size_t)(r - 1);
+            const ptrdiff_t *off = pl->offsets + (size_t)(r - 1);
             int k = 0;
             for (; k + 1 < D; k += 2)
                 for (int h = 0; h < NV; h++) {
@@ -591,14 +666,34 @@ static inline __attribute__((always_inline)) void row_loop(const pf_feature_map 
                                                            size_t step, float *row_out,
                                                            float *chunk, size_t n_channels)
 {
-    const size_t dim = map->features->dim;
+    const pf_features *f = map->features;
+    const size_t dim = f->dim;
+    if (step > 1 && step == map->split_step) {
+        /* Split planes: the row's grid pixels side by side, LANES of them a chunk. */
+        const planes pl = {{map->split_channels[0], map->split_channels[1],
+                            map->split_channels[2]}, map->split_magnitude, map->split_offsets};
+        const size_t row_base = (y + map->margin) * map->split_width;
+        const size_t nx = (map->width + step - 1) / step;
+        for (size_t i0 = 0; i0 < nx; i0 += LANES) {
+            chunk_kernel(f, &pl, row_base + i0, chunk, n_channels);
+            normalise_chunk(chunk, dim);
+            if (i0 + LANES <= nx)
+                emit_all(chunk, dim, row_out + i0 * dim);
+            else
+                for (size_t i = i0; i < nx; i++)
+                    emit_lane(chunk, dim, i - i0, row_out + i * dim);
+        }
+        return;
+    }
+    const planes pl = {{map->channels[0], map->channels[1], map->channels[2]}, map->magnitude,
+                       map->offsets};
     const size_t row_base = (y + map->margin) * map->padded_width + map->margin;
     if (step < LANES) {
         for (size_t x0 = 0; x0 < map->width; x0 += LANES) {
             size_t first = (x0 + step - 1) / step * step;
             if (first >= x0 + LANES || first >= map->width)
                 continue;
-            chunk_kernel(map, row_base + x0, chunk, n_channels);
+            chunk_kernel(f, &pl, row_base + x0, chunk, n_channels);
             normalise_chunk(chunk, dim);
             if (step == 1 && x0 + LANES <= map->width) {
                 emit_all(chunk, dim, row_out + x0 * dim);
@@ -609,7 +704,7 @@ static inline __attribute__((always_inline)) void row_loop(const pf_feature_map 
         }
     } else {
         for (size_t x = 0; x < map->width; x += step) {
-            chunk_kernel(map, row_base + x, chunk, n_channels);
+            chunk_kernel(f, &pl, row_base + x, chunk, n_channels);
             normalise_chunk(chunk, dim);
             emit_lane(chunk, dim, 0, row_out + (x / step) * dim);
         }
@@ -672,10 +767,12 @@ enum pf_status pf_feature_map_at(const pf_feature_map *map, size_t x, size_t y, 
     if (!chunk)
         return PF_ERR_NOMEM;
     size_t base = (y + map->margin) * map->padded_width + map->margin + x;
+    const planes pl = {{map->channels[0], map->channels[1], map->channels[2]}, map->magnitude,
+                       map->offsets};
     if (f->n_channels == 3)
-        chunk_kernel(map, base, chunk, 3);
+        chunk_kernel(f, &pl, base, chunk, 3);
     else
-        chunk_kernel(map, base, chunk, 1);
+        chunk_kernel(f, &pl, base, chunk, 1);
     normalise_chunk(chunk, f->dim);
     emit_lane(chunk, f->dim, 0, out);
     free(chunk);

@@ -124,8 +124,12 @@ enum pf_status pf__heatmap(const pf_features *features, const pf_svm_model *mode
     double t0 = pf__now_ms();
     pf_feature_map *map = NULL;
     enum pf_status status = pf_feature_map_new(features, intensity, &map);
-    if (status != PF_OK)
+    if (status == PF_OK)
+        status = pf__feature_map_split(map, params->step);
+    if (status != PF_OK) {
+        pf_feature_map_free(map);
         return status;
+    }
     st.features_ms += pf__now_ms() - t0;
 
     const size_t step = params->step, nx = (intensity->width + step - 1) / step;

@@ -9,6 +9,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "internal.h"
 #include "partfit.h"
 
 #define SENTINEL 12345.0f
@@ -212,21 +213,20 @@ static void test_fast_equals_reference_other_banks(void **state)
     }
 }
 
-/* Every stride: rows() at step k equals the single-pixel path bit for bit, and spot checks of
- * the reference. */
-static void test_rows_every_stride(void **state)
+/* rows() of a map at every step in steps[] equals the single-pixel path bit for bit, with spot
+ * checks of the reference; split: each step's planes split first (pf__feature_map_split). */
+static void check_rows(pf_features *f, const pf_image *im, const size_t *steps, size_t n_steps,
+                       bool split)
 {
-    (void)state;
-    pf_features *f = bank_of(PF_FEAT_ORIENTED);
-    const size_t dim = pf_features_dim(f), w = 77, h = 60;
-    pf_image *im = corner_image(w, h, 38.2, 29.9, 5.0, 0.9);
+    const size_t dim = pf_features_dim(f), w = im->width, h = im->height;
     pf_feature_map *map;
     assert_int_equal(pf_feature_map_new(f, im, &map), PF_OK);
     float *one = malloc(dim * sizeof(float)), *ref = malloc(dim * sizeof(float));
-    const size_t steps[] = {1, 2, 3, 4, 5, 7, 8, 9, 15, 16, 17, 31, 76, 77, 100};
-    for (size_t s = 0; s < sizeof steps / sizeof steps[0]; s++) {
+    for (size_t s = 0; s < n_steps; s++) {
         size_t step = steps[s], y0 = s % 3, y1 = h - (s % 2);
         size_t nx = (w + step - 1) / step, ny = (y1 - y0 + step - 1) / step;
+        if (split)
+            assert_int_equal(pf__feature_map_split(map, step), PF_OK);
         float *rows = malloc(nx * ny * dim * sizeof(float));
         assert_int_equal(pf_feature_map_rows(map, y0, y1, step, rows, nx * ny * dim), PF_OK);
         for (size_t iy = 0; iy < ny; iy++)
@@ -245,11 +245,41 @@ static void test_rows_every_stride(void **state)
     free(one);
     free(ref);
     pf_feature_map_free(map);
+}
+
+/* Every stride: rows() at step k equals the single-pixel path bit for bit. */
+static void test_rows_every_stride(void **state)
+{
+    (void)state;
+    pf_features *f = bank_of(PF_FEAT_ORIENTED);
+    pf_image *im = corner_image(77, 60, 38.2, 29.9, 5.0, 0.9);
+    const size_t steps[] = {1, 2, 3, 4, 5, 7, 8, 9, 15, 16, 17, 31, 76, 77, 100};
+    check_rows(f, im, steps, sizeof steps / sizeof steps[0], false);
     pf_image_free(im);
     pf_features_free(f);
 }
 
-/* ---- exact properties ------------------------------------------------------------------- */
+/* The heatmap's planes split by column phase give the same rows, bit for bit, at every step
+ * they serve (2 to 16) and at those they leave to the padded planes (1, 17, 31), for each
+ * kind of bank and one without rings; re-splitting for another step frees the last. */
+static void test_rows_split_planes(void **state)
+{
+    (void)state;
+    const size_t steps[] = {2, 3, 1, 4, 5, 7, 8, 17, 9, 15, 16, 31, 2};
+    pf_image *im = corner_image(83, 57, 40.7, 26.1, 2.2, 4.4);
+    for (int b = 0; b < 3; b++) {
+        pf_feature_params p;
+        pf_feature_params_default(&p);
+        p.kind = b == 1 ? PF_FEAT_MAGNITUDE : PF_FEAT_ORIENTED;
+        if (b == 2)
+            p.n_rings = 0;
+        pf_features *f;
+        assert_int_equal(pf_features_new(&p, &f), PF_OK);
+        check_rows(f, im, steps, sizeof steps / sizeof steps[0], true);
+        pf_features_free(f);
+    }
+    pf_image_free(im);
+}
 
 static void test_unit_length_and_flat_patches(void **state)
 {
@@ -591,6 +621,7 @@ int main(void)
         cmocka_unit_test(test_fast_equals_reference_corners_and_borders),
         cmocka_unit_test(test_fast_equals_reference_other_banks),
         cmocka_unit_test(test_rows_every_stride),
+        cmocka_unit_test(test_rows_split_planes),
         cmocka_unit_test(test_unit_length_and_flat_patches),
         cmocka_unit_test(test_scaling_the_image_changes_nothing),
         cmocka_unit_test(test_oriented_masks_see_edge_direction),
