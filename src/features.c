@@ -493,8 +493,12 @@ enum pf_status pf__feature_map_split(pf_feature_map *map, size_t step)
     }
     for (size_t c = 0; c < n_planes; c++)
         for (size_t y = 0; y < ph; y++)
-            for (size_t x = 0; x < pw; x++)
-                to[c][(x % step) * phase + y * sw + x / step] = from[c][y * pw + x];
+            for (size_t p = 0; p < step; p++) {
+                const float *src = from[c] + y * pw + p;
+                float *dst = to[c] + p * phase + y * sw;
+                for (size_t i = 0; p + i * step < pw; i++)
+                    dst[i] = src[i * step];
+            }
     /* A sample (dy, dx) of the pixel in padded column M + x, x a multiple of step, lies in
      * phase (M + dx) mod step at column (M + dx) / step + x / step (M + dx >= 0). */
     const int R = f->max_radius;

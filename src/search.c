@@ -442,9 +442,12 @@ static bool scale_range_bounds(const search *s, double lambda, double gamma, dou
         double room = 2 * gamma * cap2 - r;
         if (room < 0)
             return false;
-        if (lambda > 0)
-            *dmax = fmin(*dmax, sqrt(room / lambda) * (1 + 1e-9));
-        *smax = fmin(*smax, cap2);
+        /* (Comparisons, not fmin, which is a library call here; nothing is NaN.) */
+        double reach = lambda > 0 ? sqrt(room / lambda) * (1 + 1e-9) : INFINITY;
+        if (reach < *dmax)
+            *dmax = reach;
+        if (cap2 < *smax)
+            *smax = cap2;
     }
     if (abar * (1 - 1e-9) - *dmax > s->max_scale * (1 + 1e-9) ||
         abar * (1 + 1e-9) + *dmax < s->min_scale * (1 - 1e-9))
