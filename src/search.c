@@ -312,7 +312,8 @@ static void brute(search *s, int *assign, size_t j, size_t n_missing)
 
 /* The best total of the undecided points' contributions g (beta x best confidence, -INFINITY
  * when none may be taken), each replaceable by -mu while at most k_left are missing. */
-static double completion(const double *g, size_t n, size_t k_left, double mu)
+static inline __attribute__((always_inline)) double completion(const double *g, size_t n,
+                                                                size_t k_left, double mu)
 {
     double gain[PF_MAX_PARTS], sum = 0;
     size_t n_gain = 0, impossible = 0;
@@ -862,6 +863,46 @@ static double distance_to_span(const search *s, const seed *sd, size_t j)
     return off_span(s, sd, j, v);
 }
 
+/* The seed's independence threshold tau, in model units. */
+static double seed_tau(const pf_shape *shape)
+{
+    double rms = 0, cen[3] = {0, 0, 0};
+    for (size_t j = 0; j < shape->m; j++)
+        for (size_t a = 0; a < 3; a++)
+            cen[a] += shape->x[j][a] / (double)shape->m;
+    for (size_t j = 0; j < shape->m; j++)
+        for (size_t a = 0; a < 3; a++)
+            rms += (shape->x[j][a] - cen[a]) * (shape->x[j][a] - cen[a]) / (double)shape->m;
+    return TAU * sqrt(rms);
+}
+
+/* Where the model's table of span dependents holds the members' points p_1 .. p_t (t <= dim):
+ * the tables of t = 1, 2, ... one after another, each by the points' base-m digits. */
+static size_t dependents_key(size_t m, const size_t *points, size_t t)
+{
+    size_t offset = 0, key = 0, power = 1;
+    for (size_t u = 1; u < t; u++) {
+        power *= m;
+        offset += power;
+    }
+    for (size_t k = 0; k < t; k++)
+        key = key * m + points[k];
+    return offset + key;
+}
+
+/* The model points within tau of the span of the seed's members, as a mask: from the model's
+ * table, else computed. */
+static uint32_t span_dependents(const search *s, const seed *sd)
+{
+    if (s->shape->dependents)
+        return s->shape->dependents[dependents_key(s->m, sd->point, sd->t)];
+    uint32_t mask = 0;
+    for (size_t q = 0; q < s->m; q++)
+        if (distance_to_span(s, sd, q) <= s->tau)
+            mask |= 1u << q;
+    return mask;
+}
+
 /* Floors for a state from the seed: dependent points rank below the member they became
  * dependent at, the others below the last member. */
 static void seed_floors(const search *s, const seed *sd, state *st)
@@ -880,7 +921,7 @@ static void add_member(const search *s, seed *sd, size_t rank, size_t j)
     sd->rank[sd->t] = rank;
     sd->point[sd->t] = j;
     sd->t++;
-    if (sd->t > 1) {
+    if (sd->t > 1 && !s->shape->dependents) { /* the basis is only for span_dependents */
         double v[3], len = off_span(s, sd, j, v);
         for (size_t a = 0; a < 3; a++)
             sd->basis[sd->n_basis][a] = v[a] / len;
@@ -911,7 +952,7 @@ static bool seed_within(const search *s, const int *assign)
         if (j_next == s->m)
             break;
         seen[j_next] = 1;
-        if (sd.t > 0 && distance_to_span(s, &sd, j_next) <= s->tau)
+        if (sd.t > 0 && (span_dependents(s, &sd) >> j_next & 1u))
             continue; /* dependent: not a member */
         if ((size_t)assign[j_next] >= s->seed_limit)
             return false;
@@ -996,20 +1037,57 @@ static void tuple_fill(const pf_shape *sh, const size_t *points, pf__tuple *tp)
         }
 }
 
+/* The table of span_dependents(): for every seed of independent members, the points within tau
+ * of their span, found as the search would (the same bases, in the same order). */
+static void dependents_fill(const pf_shape *shape, uint32_t *table)
+{
+    search tmp;
+    memset(&tmp, 0, sizeof tmp);
+    tmp.shape = shape; /* without its table yet: add_member builds the bases */
+    tmp.m = shape->m;
+    tmp.tau = seed_tau(shape);
+    size_t m = shape->m, count = 1;
+    for (size_t t = 1; t <= shape->dim; t++) {
+        count *= m;
+        for (size_t key = 0; key < count; key++) {
+            seed sd;
+            memset(&sd, 0, sizeof sd);
+            size_t points[4], rest = key;
+            for (size_t k = t; k-- > 0;) {
+                points[k] = rest % m;
+                rest /= m;
+            }
+            bool independent = true;
+            for (size_t k = 0; k < t && independent; k++) {
+                independent = k == 0 || !(span_dependents(&tmp, &sd) >> points[k] & 1u);
+                if (independent)
+                    add_member(&tmp, &sd, 0, points[k]);
+            }
+            /* Seeds the search never makes (a member in the span of those before) stay 0. */
+            table[dependents_key(m, points, t)] =
+                independent ? span_dependents(&tmp, &sd) : 0;
+        }
+    }
+}
+
 enum pf_status pf__search_tables(pf_shape *shape)
 {
     shape->subsets = NULL;
     shape->tuples = NULL;
+    shape->dependents = NULL;
     if (shape->m > PF__TUPLE_MAX_M)
         return PF_OK;
     size_t n_sub = (size_t)1 << shape->m, n_tup = 1;
     for (size_t k = 0; k <= shape->dim; k++)
         n_tup *= shape->m;
+    size_t n_dep = dependents_key(shape->m, (size_t[4]){0}, shape->dim + 1); /* all of t <= dim */
     shape->subsets = pf__malloc(n_sub, sizeof *shape->subsets);
     shape->tuples = pf__malloc(n_tup, sizeof *shape->tuples);
-    if (!shape->subsets || !shape->tuples) {
+    uint32_t *dependents = pf__malloc(n_dep, sizeof *dependents);
+    if (!shape->subsets || !shape->tuples || !dependents) {
         free(shape->subsets);
         free(shape->tuples);
+        free(dependents);
         shape->subsets = NULL;
         shape->tuples = NULL;
         return PF_ERR_NOMEM;
@@ -1024,6 +1102,8 @@ enum pf_status pf__search_tables(pf_shape *shape)
         }
         tuple_fill(shape, points, &shape->tuples[key]);
     }
+    dependents_fill(shape, dependents);
+    shape->dependents = dependents;
     return PF_OK;
 }
 
@@ -1159,7 +1239,7 @@ static void prepare_hyp(search *s, const seed *sd, hyp *h)
 /* node()'s scale bounds for a complete seed, whose map interpolates its members (residual 0):
  * how far a completion that can still win may move the map (*dmax) and its largest scale
  * squared (*smax), INFINITY when unbounded; false when no completion's scale is in range. */
-static bool seed_scale_bounds(const search *s, double lambda, double gamma, double abar,
+static inline __attribute__((always_inline)) bool seed_scale_bounds(const search *s, double lambda, double gamma, double abar,
                               double *dmax, double *smax)
 {
     *dmax = *smax = INFINITY;
@@ -1418,9 +1498,10 @@ static void seed_level(search *s, state *st, seed *sd)
                 continue;
             seed saved = *sd;
             add_member(s, sd, r, j);
+            uint32_t dependent = span_dependents(s, sd);
             for (size_t q = 0; q < m; q++)
                 if (st->assign[q] == UNDECIDED && q != j && !sd->level[q] &&
-                    distance_to_span(s, sd, q) <= s->tau)
+                    (dependent >> q & 1u))
                     sd->level[q] = sd->t;
             s->used[r] = 1;
             st->assign[j] = (int)r;
@@ -1605,14 +1686,7 @@ enum pf_status pf_search(const pf_shape *shape, const pf_candidate *candidates, 
     s.offset = s.mu * ((double)s.m - (double)s.dim - 1);
     /* The default: two points beyond what any map fits, each fitting well. */
     s.threshold = isnan(params->threshold) ? 2 * shape->missing_penalty : params->threshold;
-    double rms = 0, cen[3] = {0, 0, 0};
-    for (size_t j = 0; j < s.m; j++)
-        for (size_t a = 0; a < 3; a++)
-            cen[a] += shape->x[j][a] / (double)s.m;
-    for (size_t j = 0; j < s.m; j++)
-        for (size_t a = 0; a < 3; a++)
-            rms += (shape->x[j][a] - cen[a]) * (shape->x[j][a] - cen[a]) / (double)s.m;
-    s.tau = TAU * sqrt(rms);
+    s.tau = seed_tau(shape);
     {
         /* |E|_2 of the orientation triangle's edges (2 columns of dim rows). */
         const double *a = shape->x[shape->orient[0]], *b = shape->x[shape->orient[1]],

@@ -226,6 +226,7 @@ void pf_shape_free(pf_shape *shape)
         return;
     free(shape->subsets);
     free(shape->tuples);
+    free(shape->dependents);
     free(shape);
 }
 

@@ -114,6 +114,7 @@ struct pf_shape {
     /* The search's tables (search.c), for m <= PF__TUPLE_MAX_M; else NULL. */
     pf__subset *subsets;         /* 2^m, by mask */
     pf__tuple *tuples;           /* m^(dim + 1), by the points' base-m digits */
+    uint32_t *dependents;        /* m + m^2 + ... + m^dim: the points in a seed's span */
 };
 
 /* The cube's rules beyond its first orientation triangle (0, 1, 2, whose sign must be set):
