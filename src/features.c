@@ -54,6 +54,12 @@ typedef struct planes {
     const ptrdiff_t *offsets;
 } planes;
 
+static planes padded_planes(const pf_feature_map *map)
+{
+    return (planes){{map->channels[0], map->channels[1], map->channels[2]}, map->magnitude,
+                    map->offsets};
+}
+
 void pf_feature_params_default(pf_feature_params *params)
 {
     if (!params)
@@ -689,8 +695,7 @@ static inline __attribute__((always_inline)) void row_loop(const pf_feature_map 
         }
         return;
     }
-    const planes pl = {{map->channels[0], map->channels[1], map->channels[2]}, map->magnitude,
-                       map->offsets};
+    const planes pl = padded_planes(map);
     const size_t row_base = (y + map->margin) * map->padded_width + map->margin;
     if (step < LANES) {
         for (size_t x0 = 0; x0 < map->width; x0 += LANES) {
@@ -771,8 +776,7 @@ enum pf_status pf_feature_map_at(const pf_feature_map *map, size_t x, size_t y, 
     if (!chunk)
         return PF_ERR_NOMEM;
     size_t base = (y + map->margin) * map->padded_width + map->margin + x;
-    const planes pl = {{map->channels[0], map->channels[1], map->channels[2]}, map->magnitude,
-                       map->offsets};
+    const planes pl = padded_planes(map);
     if (f->n_channels == 3)
         chunk_kernel(f, &pl, base, chunk, 3);
     else

@@ -47,15 +47,15 @@ enum pf_status pf__heatmap(const pf_features *features, const pf_svm_model *mode
                            const pf_image *intensity, const pf_heatmap_params *params,
                            pf_image **out, pf_heatmap_stats *stats, pf_feature_map **map_out);
 
-/* The descriptors of n points, each at the pixel nearest to (x + 0.5) factor - 0.5 (the point
- * on an image resized by factor; clamped to the map's image), into out + i * stride. Points
- * must be finite (PF_ERR_ARG). */
 /* Makes pf_feature_map_rows() at this step (2 to 16) compute its pixels side by side, from a
  * copy of the map's planes split by column phase: the same descriptors, about half the work
  * at step 2. Other steps, and maps not split, read the padded planes. PF_ERR_NOMEM leaves the
  * map as it was. */
 enum pf_status pf__feature_map_split(pf_feature_map *map, size_t step);
 
+/* The descriptors of n points, each at the pixel nearest to (x + 0.5) factor - 0.5 (the point
+ * on an image resized by factor; clamped to the map's image), into out + i * stride. Points
+ * must be finite (PF_ERR_ARG). */
 enum pf_status pf__feature_map_at_points(const pf_feature_map *map, const pf_candidate *c,
                                          size_t n, double factor, float *out, size_t stride);
 

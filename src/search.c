@@ -1239,8 +1239,10 @@ static void prepare_hyp(search *s, const seed *sd, hyp *h)
 /* node()'s scale bounds for a complete seed, whose map interpolates its members (residual 0):
  * how far a completion that can still win may move the map (*dmax) and its largest scale
  * squared (*smax), INFINITY when unbounded; false when no completion's scale is in range. */
-static inline __attribute__((always_inline)) bool seed_scale_bounds(const search *s, double lambda, double gamma, double abar,
-                              double *dmax, double *smax)
+static inline __attribute__((always_inline)) bool seed_scale_bounds(const search *s,
+                                                                    double lambda, double gamma,
+                                                                    double abar, double *dmax,
+                                                                    double *smax)
 {
     *dmax = *smax = INFINITY;
     if (lambda > 2 * gamma) {
