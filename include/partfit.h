@@ -494,7 +494,10 @@ PF_API enum pf_status pf_annotations_save_imglab(const pf_annotations *annotatio
 typedef struct pf_heatmap_params {
     int part_label;                 /* the model's label meaning "part"; default 1 */
     int exact;                      /* 1: exact-mode SVM; default 0 (fast mode) */
-    size_t step;                    /* 1 (default): every pixel; k: every k-th in x and y */
+    size_t step;                    /* 1 (default): every pixel; k: every k-th in x and y
+                                       (k = 2 to 16: from a copy of the blurred planes
+                                       split by column phase, so that only grid pixels are
+                                       computed, for twice the planes' memory) */
     const pf_svm_model *prefilter;  /* optional two-class model for the cascade; default NULL */
     double prefilter_threshold;     /* pixels at or below it skip the full model; default 0 */
 } pf_heatmap_params;
