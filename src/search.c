@@ -903,6 +903,13 @@ static uint32_t span_dependents(const search *s, const seed *sd)
     return mask;
 }
 
+/* The cap of a point already dependent on the seed: it may only take candidates ranked below
+ * the member it became dependent at. */
+static double dependent_cap(const search *s, const seed *sd, size_t j)
+{
+    return cap_of(s, compat_after(s, j, true, sd->rank[sd->level[j] - 1]));
+}
+
 /* Floors for a state from the seed: dependent points rank below the member they became
  * dependent at, the others below the last member. */
 static void seed_floors(const search *s, const seed *sd, state *st)
@@ -1355,7 +1362,7 @@ static void last_level(search *s, state *st, seed *sd)
     double fixed_cap[PF_MAX_PARTS];
     for (size_t q = 0; q < m; q++)
         if (st->assign[q] == UNDECIDED && sd->level[q])
-            fixed_cap[q] = cap_of(s, compat_after(s, q, true, sd->rank[sd->level[q] - 1]));
+            fixed_cap[q] = dependent_cap(s, sd, q);
     hyp H[PF_MAX_PARTS];
     size_t nh = 0;
     for (size_t j = 0; j < m; j++) {
@@ -1461,7 +1468,7 @@ static void seed_level(search *s, state *st, seed *sd)
         if (st->assign[j] != UNDECIDED)
             continue;
         if (sd->level[j])
-            fixed_cap[j] = cap_of(s, compat_after(s, j, true, sd->rank[sd->level[j] - 1]));
+            fixed_cap[j] = dependent_cap(s, sd, j);
         else
             indep[n_indep++] = j;
     }
