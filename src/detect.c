@@ -132,7 +132,13 @@ static enum pf_status check_detector(pf_detector *d)
         if (!fits_types(d, dim))
             return PF_ERR_MISMATCH;
     }
-    return PF_OK;
+    /* The detector ranks and classifies with its SVMs: in WebAssembly that takes 16-bit dot
+     * products, twice as fast (svm_fast.c, the q16 variant). */
+    pf_svm_model *const own[] = {d->corner_svm, d->prefilter, d->reranker, d->type_svm};
+    for (size_t i = 0; i < sizeof own / sizeof own[0] && st == PF_OK; i++)
+        if (own[i])
+            st = pf__svm_fast_for_ranking(own[i]);
+    return st;
 }
 
 /* A copy of a model through its own text, so a detector owns everything it holds. */

@@ -28,7 +28,20 @@
  *   avx2      x86-64 with AVX2 + FMA: 8 floats, 6 inputs x 16 SVs (12 of the 16 registers);
  *   portable  any target, 16-byte vectors (SSE2, NEON, WebAssembly SIMD128 under
  *             Emscripten), 4 inputs x 8 SVs (8 accumulators, so that a JIT mapping SIMD128
- *             onto 16 x86 registers does not spill).
+ *             onto 16 x86 registers does not spill);
+ *   q16       WebAssembly SIMD128 and SSE2 (the tests): the portable tiles with the dot
+ *             products in 16-bit integers. SIMD128 has no fused multiply-add, so a float step
+ *             costs a multiply and an add for 4 products, where i32x4.dot_i16x8_s (pmaddwd)
+ *             sums 8 products in one: twice as fast. Each SV and each input is scaled to
+ *             integers on its own, its largest entry to at most 32767 and its L2 norm to below
+ *             sqrt(2^31), so that no dot product leaves int32 (|xq . sq| <= |xq| |sq|,
+ *             Cauchy-Schwarz); the RBF path takes the norms of the rounded vectors, so that a
+ *             distance is that of the vectors the integers stand for. Each entry moves by at
+ *             most half a unit: the error bound that tests/test_svm.c checks, up to
+ *             sqrt(dim) / 46000 of |x| |s| in a dot product (3.6e-4 at dim 277, for flat
+ *             vectors; the heatmap's descriptors, measured: margins within 6e-4). Never a
+ *             model's first choice; the detector takes it in WebAssembly, where it ranks
+ *             and classifies with its SVMs (pf__svm_fast_for_ranking).
  * Within a variant an input's value is the same whatever batch it comes in and wherever in
  * the batch: every input goes through the same operations in the same order.
  *
@@ -67,8 +80,16 @@
 #define FAST_BLOCK 32  /* SVs a packed block: one AVX-512 panel, two AVX2, four portable */
 #define FAST_CHUNK 384 /* inputs sharing a pass over the SVs (a multiple of every tile) */
 
-typedef void fast_batch_fn(const struct pf__svm_fast *f, size_t n_use, const float *x,
+/* false: out of memory (the q16 variant's scaled inputs) */
+typedef bool fast_batch_fn(const struct pf__svm_fast *f, size_t n_use, const float *x,
                            size_t n, size_t dim, float *dec);
+
+/* The q16 variant: on WebAssembly SIMD128, and on x86-64 (SSE2) for the tests. */
+#if defined(__wasm_simd128__) || (FAST_X86 && defined(__SSE2__))
+#define FAST_HAVE_Q16 1
+#else
+#define FAST_HAVE_Q16 0
+#endif
 
 struct pf__svm_fast {
     size_t l, n_blocks, dim;  /* dim: features 1..dim are the matrix columns */
@@ -86,6 +107,14 @@ struct pf__svm_fast {
     float *rho;               /* n_dec */
     void *sv_alloc;
     size_t variant;           /* index into variants[] */
+    /* the q16 variant, made when a model first takes it: the SVs as integers,
+     * [n_blocks][pairs][FAST_BLOCK][2] (features 2p and 2p + 1 side by side, as
+     * i32x4.dot_i16x8_s pairs them), and 1 / each SV's scale */
+    size_t pairs;             /* (dim + 1) / 2 */
+    int16_t *svq;
+    float *svq_inv;           /* [n_blocks * FAST_BLOCK], 0 in padding lanes */
+    float *svq_norm;          /* |s|^2 of the SV the integers stand for, likewise */
+    void *svq_alloc;
 };
 
 void pf__svm_fast_free(struct pf__svm_fast *f)
@@ -93,6 +122,9 @@ void pf__svm_fast_free(struct pf__svm_fast *f)
     if (!f)
         return;
     free(f->sv_alloc);
+    free(f->svq_alloc);
+    free(f->svq_inv);
+    free(f->svq_norm);
     free(f->norm);
     free(f->coef);
     free(f->cls);
@@ -127,6 +159,72 @@ static size_t class_of(const pf_svm_model *m, size_t i)
     while (m->class_start[c + 1] <= i)
         c++;
     return c;
+}
+
+/* The q16 variant's scale of a vector of n entries (stride apart): its largest entry to at
+ * most 32767 and its norm to at most Q16_NORM less the rounding of n entries, 0.5 sqrt(n),
+ * so that the rounded vector's norm stays below sqrt(2^31) = 46340.95. */
+#define Q16_NORM 46340.0
+static double q16_scale(const float *v, size_t n, size_t stride)
+{
+    double top = 0;
+    for (size_t j = 0; j < n; j++)
+        top = fmax(top, fabs((double)v[j * stride]));
+    if (top == 0)
+        return 1;
+    double sum = 0; /* of (v / top)^2, which cannot overflow */
+    for (size_t j = 0; j < n; j++) {
+        const double u = v[j * stride] / top;
+        sum += u * u;
+    }
+    const double norm_limit = Q16_NORM - 0.5 * sqrt((double)n) - 1;
+    return fmin(32767.0 / top, norm_limit / (top * sqrt(sum)));
+}
+
+static int16_t q16_round(float v, double scale)
+{
+    return (int16_t)lrint((double)v * scale); /* |v scale| <= 32767 by the scale's choice */
+}
+
+/* The SVs for the q16 variant, once a model (false: out of memory). */
+static bool q16_pack(struct pf__svm_fast *f)
+{
+    if (f->svq)
+        return true;
+    const size_t slots = f->n_blocks * FAST_BLOCK, pairs = (f->dim + 1) / 2;
+    size_t bytes;
+    int16_t *svq;
+    if (!pf__mul3_size(slots ? slots : 1, pairs ? 2 * pairs : 1, sizeof(int16_t), &bytes))
+        return false;
+    void *alloc = pf__aligned_alloc(bytes, (void **)&svq);
+    float *inv = pf__calloc(slots ? slots : 1, sizeof *inv);
+    float *norm = pf__calloc(slots ? slots : 1, sizeof *norm);
+    if (!alloc || !inv || !norm) {
+        free(alloc);
+        free(inv);
+        free(norm);
+        return false;
+    }
+    memset(svq, 0, bytes);
+    for (size_t s = 0; s < f->l; s++) {
+        const float *column = f->sv + (s / FAST_BLOCK) * f->dim * FAST_BLOCK + s % FAST_BLOCK;
+        int16_t *out = svq + (s / FAST_BLOCK) * pairs * FAST_BLOCK * 2 + (s % FAST_BLOCK) * 2;
+        const double scale = q16_scale(column, f->dim, FAST_BLOCK);
+        double rounded = 0;
+        for (size_t j = 0; j < f->dim; j++) {
+            const int16_t q = q16_round(column[j * FAST_BLOCK], scale);
+            out[(j / 2) * FAST_BLOCK * 2 + j % 2] = q;
+            rounded += (double)q * q;
+        }
+        inv[s] = (float)(1 / scale);
+        norm[s] = (float)(rounded / (scale * scale));
+    }
+    f->pairs = pairs;
+    f->svq = svq;
+    f->svq_inv = inv;
+    f->svq_norm = norm;
+    f->svq_alloc = alloc;
+    return true;
 }
 
 static size_t best_variant(void);
@@ -265,6 +363,24 @@ static void scatter_multi(const struct pf__svm_fast *f, size_t first, size_t lan
 #endif
 #include "svm_fast.c"
 
+#if FAST_HAVE_Q16
+#define FAST_VARIANT q16
+#define FAST_TARGET
+#define FAST_FLUSH 0x8000u
+#define FAST_W 4
+#define FAST_R 4
+#define FAST_R_SMALL 4
+#define FAST_Q16 1
+#if defined(__wasm_simd128__)
+#define FAST_MAX(a, b) ((vf)wasm_f32x4_pmax((v128_t)(a), (v128_t)(b)))
+#define FAST_MIN(a, b) ((vf)wasm_f32x4_pmin((v128_t)(a), (v128_t)(b)))
+#define FAST_MADD(a, b) ((vi)wasm_i32x4_dot_i16x8((v128_t)(a), (v128_t)(b)))
+#else
+#define FAST_MADD(a, b) ((vi)_mm_madd_epi16((__m128i)(a), (__m128i)(b)))
+#endif
+#include "svm_fast.c"
+#endif
+
 #if FAST_X86
 #define FAST_VARIANT avx2
 #define FAST_TARGET __attribute__((target("avx2,fma")))
@@ -312,12 +428,16 @@ static const struct {
     fast_batch_fn *batch;
     bool (*all_finite)(const float *x, size_t count);
     bool (*usable)(void);
+    bool q16; /* needs the SVs as integers */
 } variants[] = {
 #if FAST_X86
-    {"avx512", fast_batch_avx512, all_finite_avx512, has_avx512},
-    {"avx2", fast_batch_avx2, all_finite_avx2, has_avx2},
+    {"avx512", fast_batch_avx512, all_finite_avx512, has_avx512, false},
+    {"avx2", fast_batch_avx2, all_finite_avx2, has_avx2, false},
 #endif
-    {"portable", fast_batch_portable, all_finite_portable, always},
+    {"portable", fast_batch_portable, all_finite_portable, always, false},
+#if FAST_HAVE_Q16 /* never a model's first choice: less precise (pf__svm_fast_for_ranking) */
+    {"q16", fast_batch_q16, all_finite_q16, always, true},
+#endif
 };
 #define N_VARIANTS (sizeof variants / sizeof variants[0])
 
@@ -351,10 +471,26 @@ size_t pf__svm_fast_variant(const pf_svm_model *model)
 
 bool pf__svm_fast_set_variant(pf_svm_model *model, size_t v)
 {
-    if (!model || !model->fast || !pf__svm_fast_variant_usable(v))
+    if (!model || !model->fast || !pf__svm_fast_variant_usable(v) ||
+        (variants[v].q16 && !q16_pack(model->fast)))
         return false;
     model->fast->variant = v;
     return true;
+}
+
+enum pf_status pf__svm_fast_for_ranking(pf_svm_model *model)
+{
+#if FAST_HAVE_Q16 && defined(__wasm_simd128__)
+    if (!model->fast)
+        return PF_OK;
+    size_t v = 0;
+    while (!variants[v].q16)
+        v++;
+    return q16_pack(model->fast) && pf__svm_fast_set_variant(model, v) ? PF_OK : PF_ERR_NOMEM;
+#else
+    (void)model;
+    return PF_OK;
+#endif
 }
 
 /* ---- the API ------------------------------------------------------------------------------ */
@@ -378,8 +514,7 @@ enum pf_status pf_svm_fast_decision_partial(const pf_svm_model *model, size_t n_
         return PF_OK;
     if (!variants[f->variant].all_finite(x, cells))
         return PF_ERR_ARG;
-    variants[f->variant].batch(f, n_sv, x, n, dim, dec);
-    return PF_OK;
+    return variants[f->variant].batch(f, n_sv, x, n, dim, dec) ? PF_OK : PF_ERR_NOMEM;
 }
 
 enum pf_status pf_svm_fast_decision(const pf_svm_model *model, const float *x, size_t n,
@@ -623,6 +758,64 @@ FAST_TARGET static bool N(all_finite)(const float *x, size_t count)
     return !any;
 }
 
+#ifdef FAST_Q16
+/* An input as the q16 tiles' integers (features 0 .. d), with q16_scale's scale computed in
+ * floats, vector by vector (as costly as a few SVs otherwise) unless the input's size is far
+ * from 1. Returns 1 / the scale, and in *norm2 the squared norm of the input the integers
+ * stand for (features 0 .. d; those beyond, up to dim, as they are), the RBF path's |x|^2. */
+INLINE float N(q16_input)(const float *in, size_t d, size_t dim, int16_t *out, float *norm2)
+{
+    typedef short vs __attribute__((vector_size(FAST_W * sizeof(short))));
+    const vf zero = {0};
+    vf top = zero, squares = zero;
+    size_t j = 0;
+    for (; j + FAST_W <= d; j += FAST_W) {
+        const vf v = *(const N(vf_unaligned) *)(in + j);
+        top = FAST_MAX(top, (vf)((vi)v & 0x7fffffff));
+        squares += v * v;
+    }
+    float t = 0, sum = N(sum)(&squares), beyond = 0;
+    for (int h = 0; h < FAST_W; h++)
+        t = top[h] > t ? top[h] : t;
+    for (size_t k = j; k < d; k++) {
+        t = fabsf(in[k]) > t ? fabsf(in[k]) : t;
+        sum += in[k] * in[k];
+    }
+    for (size_t k = d; k < dim; k++)
+        beyond += in[k] * in[k];
+    if (!(t > 1e-15f && t < 1e15f)) { /* the sum of squares could leave float range */
+        const double scale = q16_scale(in, d, 1);
+        double rounded = 0;
+        for (size_t k = 0; k < d; k++) {
+            out[k] = q16_round(in[k], scale);
+            rounded += (double)out[k] * out[k];
+        }
+        *norm2 = (float)(rounded / (scale * scale) + beyond);
+        return (float)(1 / scale);
+    }
+    const float by_top = 32767.0f / t;
+    const float by_norm = (float)(Q16_NORM - 0.5 * sqrt((double)d) - 1) / sqrtf(sum);
+    const float scale = by_top < by_norm ? by_top : by_norm;
+    const float shifter = 12582912.0f; /* 1.5 * 2^23: adding it rounds |v| < 2^22 to integers */
+    squares = zero;
+    for (j = 0; j + FAST_W <= d; j += FAST_W) {
+        const vf v = *(const N(vf_unaligned) *)(in + j) * scale;
+        const vf r = (v + shifter) - shifter;
+        const vs q = __builtin_convertvector(__builtin_convertvector(r, vi), vs);
+        memcpy(out + j, &q, sizeof q);
+        squares += r * r;
+    }
+    float rounded = N(sum)(&squares);
+    for (; j < d; j++) {
+        out[j] = (int16_t)lrintf(in[j] * scale);
+        rounded += (float)out[j] * out[j];
+    }
+    const float inv = 1 / scale;
+    *norm2 = rounded * inv * inv + beyond;
+    return inv;
+}
+#endif
+
 /* A batch's chunk of inputs. The RBF path (two-class or one-value models) folds gamma into
  * the norms, so that t = -gamma |x - s|^2 is one multiply-add from the dot product:
  * t = 2 gamma x.s + (-gamma |s|^2 + -gamma |x|^2), clamped to [lo, hi] (to <= 0 for gamma >= 0,
@@ -635,6 +828,11 @@ struct N(chunk) {
     vf *tot;             /* single value: partial sums, a vector an input */
     float *dec;          /* the chunk's first decision value */
     float two_gamma, lo, hi;
+#ifdef FAST_Q16
+    const int16_t *xq;   /* the chunk's inputs as integers, 2 pairs apart */
+    size_t pairs;        /* feature pairs used: (d + 1) / 2 */
+    const float *x_inv;  /* 1 / an input's scale */
+#endif
 };
 
 /* What a panel pass over a chunk needs. */
@@ -645,6 +843,10 @@ struct N(panel) {
     vf norm[2];          /* |s|^2; the RBF path: -gamma |s|^2 */
     vf coef[2];          /* single value: coefficients, 0 beyond lanes */
     vi live[2];          /* all ones in the lanes in use */
+#ifdef FAST_Q16
+    const int16_t *svq;  /* the panel's first feature pair: [pair * 2 FAST_BLOCK + 2 lane] */
+    vf svq_inv[2];       /* 1 / the SVs' scales */
+#endif
 };
 
 /* R inputs (first .. first + count of the chunk, the rest repeating the last) against one
@@ -654,8 +856,42 @@ struct N(panel) {
 INLINE void N(tile)(const struct N(chunk) *ch, const struct N(panel) *pn, size_t first,
                     size_t count, const int R, const int P, const bool rbf, const float *ahead)
 {
-    const float *row[FAST_R];
     vf acc[FAST_R][2];
+#ifdef FAST_Q16
+    (void)ahead;
+    const int16_t *qrow[FAST_R];
+    vi iacc[FAST_R][2];
+    FAST_UNROLL
+    for (int r = 0; r < R; r++) {
+        qrow[r] = ch->xq + (first + ((size_t)r < count ? (size_t)r : count - 1)) * 2 * ch->pairs;
+        iacc[r][0] = iacc[r][1] = (vi){0};
+    }
+    const int16_t *sq = pn->svq;
+    for (size_t p = 0; p < ch->pairs; p++, sq += 2 * FAST_BLOCK) {
+        vi s0, s1 = {0};
+        memcpy(&s0, sq, sizeof s0);
+        if (P == 2)
+            memcpy(&s1, sq + 2 * FAST_W, sizeof s1);
+        FAST_UNROLL
+        for (int r = 0; r < R; r++) {
+            int32_t pair; /* features 2p and 2p + 1, in every lane */
+            memcpy(&pair, qrow[r] + 2 * p, sizeof pair);
+            const vi xr = (vi){0} + pair;
+            iacc[r][0] += FAST_MADD(xr, s0);
+            if (P == 2)
+                iacc[r][1] += FAST_MADD(xr, s1);
+        }
+    }
+    FAST_UNROLL
+    for (int r = 0; r < R; r++) {
+        const float x_inv = ch->x_inv[first + ((size_t)r < count ? (size_t)r : count - 1)];
+        acc[r][1] = (vf){0};
+        FAST_UNROLL
+        for (int h = 0; h < P; h++)
+            acc[r][h] = __builtin_convertvector(iacc[r][h], vf) * (pn->svq_inv[h] * x_inv);
+    }
+#else
+    const float *row[FAST_R];
     FAST_UNROLL
     for (int r = 0; r < R; r++) {
         row[r] = ch->x + (first + ((size_t)r < count ? (size_t)r : count - 1)) * ch->dim;
@@ -679,6 +915,7 @@ INLINE void N(tile)(const struct N(chunk) *ch, const struct N(panel) *pn, size_t
             acc[r][1] += xr * s1;
         }
     }
+#endif
     if (rbf) {
         /* locals: the stores below could otherwise alias them */
         const vf zero = {0}, lo = zero + ch->lo, hi = zero + ch->hi;
@@ -768,9 +1005,16 @@ static N(tile_fn) *const N(tiles)[2][2][3] = {
 
 /* Decision values of n inputs from the first n_use sorted SVs: chunk by chunk, each panel of
  * SVs against every tile of the chunk. */
-FAST_TARGET static void N(fast_batch)(const struct pf__svm_fast *f, size_t n_use,
+FAST_TARGET static bool N(fast_batch)(const struct pf__svm_fast *f, size_t n_use,
                                       const float *x, size_t n, size_t dim, float *dec)
 {
+#ifdef FAST_Q16
+    const size_t pairs = ((dim < f->dim ? dim : f->dim) + 1) / 2;
+    int16_t *xq = pf__calloc((n < FAST_CHUNK ? n : FAST_CHUNK) * 2 * (pairs ? pairs : 1),
+                             sizeof *xq);
+    if (!xq)
+        return false;
+#endif
 #if FAST_X86
     /* Results below FLT_MIN (kernel values of far SVs, their products) are flushed to 0 for
      * the call: computed in full they take microcode assists, several times slower. */
@@ -782,14 +1026,29 @@ FAST_TARGET static void N(fast_batch)(const struct pf__svm_fast *f, size_t n_use
     const float x_scale = rbf ? -f->gamma : 1.0f;
     float x_norm[FAST_CHUNK];
     vf tot[FAST_CHUNK];
-    struct N(chunk) ch = {f, x, dim, dim < f->dim ? dim : f->dim, x_norm, tot, dec,
-                          2 * f->gamma, f->gamma >= 0 ? EXP_LO : 0, f->gamma >= 0 ? 0 : EXP_HI};
+    struct N(chunk) ch = {.f = f, .x = x, .dim = dim, .d = dim < f->dim ? dim : f->dim,
+                          .x_norm = x_norm, .tot = tot, .dec = dec, .two_gamma = 2 * f->gamma,
+                          .lo = f->gamma >= 0 ? EXP_LO : 0, .hi = f->gamma >= 0 ? 0 : EXP_HI};
+#ifdef FAST_Q16
+    float x_inv[FAST_CHUNK];
+    ch.pairs = (ch.d + 1) / 2;
+    ch.x_inv = x_inv;
+    ch.xq = xq;
+#endif
     for (size_t i0 = 0; i0 < n; i0 += FAST_CHUNK) {
         const size_t c = n - i0 < FAST_CHUNK ? n - i0 : FAST_CHUNK;
         ch.x = x + i0 * dim;
         ch.dec = dec + i0 * f->n_dec;
+#ifdef FAST_Q16
+        for (size_t i = 0; i < c; i++) { /* an odd d's last pair stays (x, 0) */
+            x_inv[i] = N(q16_input)(ch.x + i * dim, ch.d, dim, xq + i * 2 * ch.pairs, &x_norm[i]);
+            x_norm[i] *= x_scale;
+        }
+#endif
         for (size_t i = 0; i < c; i++) {
+#ifndef FAST_Q16
             x_norm[i] = x_scale * N(norm2)(ch.x + i * dim, dim);
+#endif
             tot[i] = (vf){0};
             if (f->multi)
                 for (size_t p = 0; p < f->n_dec; p++)
@@ -803,9 +1062,21 @@ FAST_TARGET static void N(fast_batch)(const struct pf__svm_fast *f, size_t n_use
             float coef[PANEL] = {0};
             if (!f->multi)
                 memcpy(coef, f->coef + pn.first, pn.lanes * sizeof(float));
+#ifdef FAST_Q16
+            pn.svq = f->svq + pn.first / FAST_BLOCK * f->pairs * FAST_BLOCK * 2 +
+                     pn.first % FAST_BLOCK * 2;
+#endif
             for (int h = 0; h < 2; h++) {
+#ifdef FAST_Q16
+                memcpy(&pn.svq_inv[h], f->svq_inv + pn.first + h * FAST_W,
+                       sizeof pn.svq_inv[h]);
+#endif
                 memcpy(&pn.coef[h], coef + h * FAST_W, sizeof pn.coef[h]);
+#ifdef FAST_Q16
+                memcpy(&pn.norm[h], f->svq_norm + pn.first + h * FAST_W, sizeof pn.norm[h]);
+#else
                 memcpy(&pn.norm[h], f->norm + pn.first + h * FAST_W, sizeof pn.norm[h]);
+#endif
                 pn.norm[h] *= x_scale;
                 for (int lane = 0; lane < FAST_W; lane++)
                     pn.live[h][lane] = (size_t)(h * FAST_W + lane) < pn.lanes ? -1 : 0;
@@ -834,6 +1105,10 @@ FAST_TARGET static void N(fast_batch)(const struct pf__svm_fast *f, size_t n_use
 #if FAST_X86
     _mm_setcsr(csr);
 #endif
+#ifdef FAST_Q16
+    free(xq);
+#endif
+    return true;
 }
 
 #undef N
@@ -857,5 +1132,7 @@ FAST_TARGET static void N(fast_batch)(const struct pf__svm_fast *f, size_t n_use
 #undef FAST_W
 #undef FAST_R
 #undef FAST_R_SMALL
+#undef FAST_Q16
+#undef FAST_MADD
 
 #endif

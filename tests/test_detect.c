@@ -12,6 +12,7 @@
 #include <string.h>
 
 #include "partfit.h"
+#include "svm.h" /* the SVMs' q16 variant */
 
 #define DEFAULT_MODEL "models/cube.pfd"
 
@@ -483,6 +484,63 @@ static void test_levels_on_threads(void **state)
         free(px);
     }
     pf_detector_free(d);
+}
+
+/* The detector with its SVMs in the q16 variant (16-bit dot products: WebAssembly's choice,
+ * pf__svm_fast_for_ranking) finds what it finds in float: the same objects, points within
+ * 0.5 px and scores within 0.01, on scenes with cubes. */
+static void test_q16_detector(void **state)
+{
+    (void)state;
+    size_t q16 = 0;
+    while (q16 < pf__svm_fast_variant_count() && strcmp(pf__svm_fast_variant_name(q16), "q16"))
+        q16++;
+    if (q16 == pf__svm_fast_variant_count()) {
+        print_message("no q16 variant on this target, not tested\n");
+        return;
+    }
+    pf_detector *d = load_default(), *dq = load_default();
+    pf_detector_desc desc;
+    assert_int_equal(pf_detector_describe(dq, &desc), PF_OK);
+    /* the detector's own copies (describe hands them out const) */
+    pf_svm_model *const own[] = {(pf_svm_model *)(uintptr_t)desc.corner_svm,
+                                 (pf_svm_model *)(uintptr_t)desc.prefilter,
+                                 (pf_svm_model *)(uintptr_t)desc.type_svm};
+    for (size_t i = 0; i < sizeof own / sizeof own[0]; i++)
+        if (own[i])
+            assert_true(pf__svm_fast_set_variant(own[i], q16));
+    size_t found = 0;
+    double worst_point = 0, worst_score = 0;
+    const uint64_t seeds[] = {23, 9, 13, 4242}; /* cubes found in float: 1, 2, 1, 0 */
+    for (size_t k = 0; k < sizeof seeds / sizeof seeds[0]; k++) {
+        pf_image_view v;
+        uint8_t *px = rendered_scene(seeds[k], 640, 480, &v);
+        pf_detections *a, *b;
+        assert_int_equal(pf_detect(d, &v, NULL, &a), PF_OK);
+        assert_int_equal(pf_detect(dq, &v, NULL, &b), PF_OK);
+        assert_int_equal(b->n_objects, a->n_objects);
+        for (size_t i = 0; i < a->n_objects; i++) {
+            const pf_object *x = &a->objects[i], *y = &b->objects[i];
+            assert_string_equal(y->model, x->model);
+            assert_int_equal(y->n_points, x->n_points);
+            assert_memory_equal(y->observed, x->observed, x->n_points);
+            worst_score = fmax(worst_score, fabs(y->score - x->score));
+            for (size_t j = 0; j < x->n_points; j++)
+                worst_point = fmax(worst_point, hypot(y->points[j][0] - x->points[j][0],
+                                                      y->points[j][1] - x->points[j][1]));
+        }
+        found += a->n_objects;
+        pf_detections_free(a);
+        pf_detections_free(b);
+        free(px);
+    }
+    print_message("q16 against float: %zu objects, points within %.3g px, scores within %.3g\n",
+                  found, worst_point, worst_score);
+    assert_true(found >= 4);
+    assert_true(worst_point <= 0.5);
+    assert_true(worst_score <= 0.01);
+    pf_detector_free(d);
+    pf_detector_free(dq);
 }
 
 /* pf_detector_level_candidates() gives what pf_detect finds on a level: on an image that is
@@ -991,6 +1049,7 @@ int main(void)
         cmocka_unit_test(test_level_test_options),
         cmocka_unit_test(test_threads_share_a_detector),
         cmocka_unit_test(test_levels_on_threads),
+        cmocka_unit_test(test_q16_detector),
         cmocka_unit_test(test_level_candidates),
         cmocka_unit_test(test_reranker),
         cmocka_unit_test(test_part_types),

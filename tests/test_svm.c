@@ -700,18 +700,18 @@ static void test_fast_heatmap_case(void **state)
     free(y);
 }
 
-/* A two-class RBF model of n_sv unit SVs in libsvm's format, loaded by both. */
-static void rbf_model(size_t n_sv, size_t dim, double gamma, pair_of_models *m)
+/* A two-class model of the given SVs (kernel: libsvm's kernel lines, "kernel_type rbf\ngamma 5"
+ * say) in libsvm's format, loaded by both. */
+static void model_of(const char *kernel, const float *sv, size_t n_sv, size_t dim,
+                     pair_of_models *m)
 {
-    float *sv = random_floats(n_sv, dim, 1);
     strcpy(m->path, "/tmp/partfit_svm_XXXXXX");
     int fd = mkstemp(m->path);
     assert_true(fd >= 0);
     FILE *f = fdopen(fd, "w");
     assert_non_null(f);
-    fprintf(f, "svm_type c_svc\nkernel_type rbf\ngamma %g\nnr_class 2\ntotal_sv %zu\n"
-               "rho 0.125\nlabel 1 -1\nnr_sv %zu %zu\nSV\n", gamma, n_sv, n_sv / 2,
-            n_sv - n_sv / 2);
+    fprintf(f, "svm_type c_svc\n%s\nnr_class 2\ntotal_sv %zu\nrho 0.125\nlabel 1 -1\n"
+               "nr_sv %zu %zu\nSV\n", kernel, n_sv, n_sv / 2, n_sv - n_sv / 2);
     for (size_t i = 0; i < n_sv; i++) {
         fprintf(f, "%.17g", (i < n_sv / 2 ? 1 : -1) * (0.05 + 2 * urand()));
         for (size_t j = 0; j < dim; j++)
@@ -719,11 +719,20 @@ static void rbf_model(size_t n_sv, size_t dim, double gamma, pair_of_models *m)
         fprintf(f, "\n");
     }
     assert_int_equal(fclose(f), 0);
-    free(sv);
     m->ref = svm_load_model(m->path);
     assert_non_null(m->ref);
     assert_int_equal(pf_svm_load_file(m->path, &m->pf), PF_OK);
     assert_int_equal(pf_svm_get_info(m->pf, &m->info), PF_OK);
+}
+
+/* A two-class RBF model of n_sv unit SVs. */
+static void rbf_model(size_t n_sv, size_t dim, double gamma, pair_of_models *m)
+{
+    float *sv = random_floats(n_sv, dim, 1);
+    char kernel[64];
+    snprintf(kernel, sizeof kernel, "kernel_type rbf\ngamma %g", gamma);
+    model_of(kernel, sv, n_sv, dim, m);
+    free(sv);
 }
 
 /* Fast mode's kernel variants (AVX-512, AVX2, portable: each one this CPU runs) against exact
@@ -849,6 +858,137 @@ static char *read_file(const char *path, size_t *len)
 }
 
 /* A 3.37 one-class model with prob_density_marks (made from a 3.24 model and 3.37's rule). */
+/* The q16 variant's error bound: each entry of an input and of an SV moves by at most half a
+ * unit of its scale, the scale set by its largest entry (to 32767) or its norm (to below
+ * 46341, here 46000 to be safe): |e| <= eps = 0.5 sqrt(d) max(top / 32767, |v| / 46000). A dot
+ * product moves by at most eps_x |s| + |x| eps_s + eps_x eps_s; a distance D by at most
+ * eta = eps_x + eps_s, so e^(-gamma D^2) by at most gamma (2 D eta + eta^2) e^(-gamma
+ * max(D - eta, 0)^2). Summed with |coef|, plus the float arithmetic's 1e-5 x scale. */
+static double dot_of(const double *a, const double *b, size_t n)
+{
+    double sum = 0;
+    for (size_t j = 0; j < n; j++)
+        sum += a[j] * b[j];
+    return sum;
+}
+
+static double q16_eps(const double *v, size_t d)
+{
+    double top = 0, norm = 0;
+    for (size_t j = 0; j < d; j++) {
+        top = fmax(top, fabs(v[j]));
+        norm += v[j] * v[j];
+    }
+    return 0.5 * sqrt((double)d) * fmax(top / 32767, sqrt(norm) / 46000);
+}
+
+static void check_q16_bound(const pair_of_models *m, const float *xf, size_t n, size_t dim,
+                            double *worst_share)
+{
+    const struct svm_model *ref = m->ref;
+    const int rbf = ref->param.kernel_type == RBF;
+    assert_true(rbf || ref->param.kernel_type == LINEAR);
+    const size_t width = dim > (size_t)m->info.dim ? dim : (size_t)m->info.dim;
+    float *fast = malloc(n * sizeof *fast);
+    double *x = calloc(width, sizeof *x), *sv = calloc(width, sizeof *sv);
+    assert_non_null(fast);
+    assert_non_null(x);
+    assert_non_null(sv);
+    assert_int_equal(pf_svm_fast_decision(m->pf, xf, n, dim, fast, n), PF_OK);
+    for (size_t i = 0; i < n; i++) {
+        for (size_t j = 0; j < dim; j++)
+            x[j] = xf[i * dim + j];
+        double exact, label, scale;
+        assert_int_equal(pf_svm_predict_values_dense(m->pf, x, dim, &exact, 1, &label), PF_OK);
+        decision_scales(ref, x, dim, &scale);
+        const double eps_x = q16_eps(x, dim), x_norm = sqrt(dot_of(x, x, width));
+        double bound = 1e-5 * scale;
+        for (int k = 0; k < ref->l; k++) {
+            memset(sv, 0, width * sizeof *sv);
+            for (const struct svm_node *p = ref->SV[k]; p->index != -1; p++)
+                sv[p->index - 1] = p->value;
+            const double eps_s = q16_eps(sv, (size_t)m->info.dim);
+            double moved;
+            if (rbf) {
+                double d2 = 0;
+                for (size_t j = 0; j < width; j++)
+                    d2 += (x[j] - sv[j]) * (x[j] - sv[j]);
+                const double dist = sqrt(d2), eta = eps_x + eps_s, g = ref->param.gamma;
+                const double near = fmax(dist - eta, 0);
+                moved = g * (2 * dist * eta + eta * eta) * exp(-g * near * near);
+            } else {
+                moved = eps_x * sqrt(dot_of(sv, sv, width)) + x_norm * eps_s + eps_x * eps_s;
+            }
+            bound += fabs(ref->sv_coef[0][k]) * moved;
+        }
+        const double err = fabs((double)fast[i] - exact);
+        assert_true(err <= bound);
+        *worst_share = fmax(*worst_share, err / bound);
+    }
+    free(fast);
+    free(x);
+    free(sv);
+}
+
+/* The q16 variant within its bound at its limits: vectors whose scale is set by their norm
+ * (flat) or by their largest entry (one spike), large and small, each against itself (where
+ * a dot product is largest: an int32 sum would overflow there first) and against its
+ * negative; linear (the dot product itself) and RBF kernels; and on the heatmap's case. */
+static void test_fast_q16_bound(void **state)
+{
+    (void)state;
+    size_t q16 = 0;
+    while (q16 < pf__svm_fast_variant_count() && strcmp(pf__svm_fast_variant_name(q16), "q16"))
+        q16++;
+    if (q16 == pf__svm_fast_variant_count()) {
+        print_message("no q16 variant on this target, not tested\n");
+        return;
+    }
+    enum { DIM = 277, KINDS = 8 };
+    float *x = calloc(2 * KINDS * DIM, sizeof *x);
+    assert_non_null(x);
+    for (size_t j = 0; j < DIM; j++) {
+        float *v = x;
+        v[0 * DIM + j] = 1 / sqrtf(DIM);                  /* flat, unit */
+        v[1 * DIM + j] = j == 5 ? 1 : 0;                  /* one-hot */
+        v[2 * DIM + j] = j == 9 ? 0.9f : 0.02f;           /* a spike over a floor */
+        v[3 * DIM + j] = 1000;                            /* flat, large */
+        v[4 * DIM + j] = 1e-3f * (j % 2 ? 1 : -1);        /* flat, small, signs alternating */
+        v[5 * DIM + j] = j % 3 ? 0.05f : -0.05f;          /* flat, mixed signs */
+        v[6 * DIM + j] = (float)(j + 1) / DIM;            /* a ramp */
+        v[7 * DIM + j] = j < 2 ? 1e-3f : 30.0f / DIM;     /* flat but for a small start */
+    }
+    for (size_t k = 0; k < KINDS * DIM; k++)
+        x[KINDS * DIM + k] = -x[k];
+    const char *const kernels[] = {"kernel_type linear", "kernel_type rbf\ngamma 5",
+                                   "kernel_type rbf\ngamma 0.0001"};
+    const char *const names[] = {"linear", "RBF gamma 5", "RBF gamma 1e-4"};
+    for (size_t k = 0; k < sizeof kernels / sizeof kernels[0]; k++) {
+        pair_of_models m;
+        model_of(kernels[k], x, KINDS, DIM, &m); /* the SVs: the first KINDS inputs */
+        assert_true(pf__svm_fast_set_variant(m.pf, q16));
+        double share = 0;
+        check_q16_bound(&m, x, 2 * KINDS, DIM, &share);
+        print_message("  q16 at its limits, %s: worst error %.2f of the bound\n", names[k],
+                      share);
+        release(&m);
+    }
+    free(x);
+    /* unit descriptors, one model, inputs shorter and longer than it */
+    pair_of_models m;
+    rbf_model(300, DIM, 5, &m);
+    assert_true(pf__svm_fast_set_variant(m.pf, q16));
+    for (size_t d = DIM - 1; d <= DIM + 1; d++) {
+        float *u = random_floats(200, d, 1);
+        double share = 0;
+        check_q16_bound(&m, u, 200, d, &share);
+        print_message("  q16, 300 unit SVs, gamma 5, inputs of %zu: worst error %.2f of the "
+                      "bound\n", d, share);
+        free(u);
+    }
+    release(&m);
+}
+
 static void test_format_337_one_class(void **state)
 {
     (void)state;
@@ -1366,6 +1506,7 @@ int main(void)
         cmocka_unit_test(test_fast_matches_exact),
         cmocka_unit_test(test_fast_heatmap_case),
         cmocka_unit_test(test_fast_variants),
+        cmocka_unit_test(test_fast_q16_bound),
         cmocka_unit_test(test_format_337_one_class),
         cmocka_unit_test(test_format_hostile),
         cmocka_unit_test(test_format_truncated),
