@@ -6,6 +6,12 @@
 // larger side of the cube's bounding box of its points (the PCK rule used for SUN Primitive
 // cuboids), corners matched one to one, nearest first, whatever order either side lists them
 // in. Each true cube is matched at most once, detections best first.
+//
+// A cube with fewer than 5 corners in view (cut by the frame, hidden behind another) can be
+// found by no detection under that rule, so it is left out of recall ("don't care", as
+// PASCAL VOC's difficult objects and KITTI's DontCare regions are): a detection that matches
+// every visible corner of such a cube (at least 3) counts neither as right nor as false.
+// recall_all_boxes keeps every box in the count, as the figures before did.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -19,6 +25,7 @@
 struct Cube {
     std::vector<std::pair<double, double>> corners; // visible ones
     double tolerance;
+    bool findable() const { return corners.size() >= 5; }
 };
 
 // Corners of the cube within tolerance of the detection's points, one to one.
@@ -63,7 +70,8 @@ static Cube make_cube(const double (*pts)[2], const unsigned char *vis, size_t n
 }
 
 struct Tally {
-    int cubes = 0, detections = 0, right = 0, images = 0; // right: cubes found
+    int cubes = 0, boxes = 0, detections = 0, right = 0, ignored = 0, images = 0;
+    // cubes: the findable ones; boxes: all; right: cubes found; ignored: on unfindable cubes
     std::vector<double> errors, ms;
 };
 
@@ -71,13 +79,14 @@ static void score(const pf_detections *r, const std::vector<Cube> &cubes, Tally 
 {
     t.images++;
     t.ms.push_back(ms);
-    t.cubes += (int)cubes.size();
+    t.boxes += (int)cubes.size();
+    for (const Cube &c : cubes)
+        t.cubes += c.findable();
     std::vector<bool> used(cubes.size());
     for (size_t k = 0; k < r->n_objects; k++) {
-        t.detections++;
         int best = -1, best_n = 4;
         for (size_t c = 0; c < cubes.size(); c++) {
-            if (used[c] || cubes[c].corners.size() < 5)
+            if (used[c] || !cubes[c].findable())
                 continue;
             int n = matched(r->objects[k], cubes[c], NULL);
             if (n > best_n) {
@@ -87,9 +96,22 @@ static void score(const pf_detections *r, const std::vector<Cube> &cubes, Tally 
         }
         if (best >= 0) {
             used[best] = true;
+            t.detections++;
             t.right++;
             matched(r->objects[k], cubes[best], &t.errors);
+            continue;
         }
+        bool on_unfindable = false;
+        for (size_t c = 0; c < cubes.size() && !on_unfindable; c++)
+            if (!used[c] && !cubes[c].findable() && cubes[c].corners.size() >= 3 &&
+                matched(r->objects[k], cubes[c], NULL) == (int)cubes[c].corners.size()) {
+                used[c] = true;
+                on_unfindable = true;
+            }
+        if (on_unfindable)
+            t.ignored++;
+        else
+            t.detections++;
     }
 }
 
@@ -109,7 +131,10 @@ static void report(const char *set, const Tally &t)
     const char *p = prefix.c_str();
     printf("%s.%s.images %d\n", p, set, t.images);
     printf("%s.%s.cubes %d\n", p, set, t.cubes);
+    printf("%s.%s.boxes_all %d\n", p, set, t.boxes);
     printf("%s.%s.recall %.4f\n", p, set, t.cubes ? (double)t.right / t.cubes : 0);
+    printf("%s.%s.recall_all_boxes %.4f\n", p, set, t.boxes ? (double)t.right / t.boxes : 0);
+    printf("%s.%s.ignored_detections %d\n", p, set, t.ignored);
     printf("%s.%s.precision %.4f\n", p, set, t.detections ? (double)t.right / t.detections : 1);
     printf("%s.%s.false_detections_per_image %.4f\n", p, set, t.images ? (double)(t.detections - t.right) / t.images : 0);
     printf("%s.%s.median_corner_error_px %.3f\n", p, set, median(t.errors));
