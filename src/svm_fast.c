@@ -486,7 +486,7 @@ enum pf_status pf__svm_fast_for_ranking(pf_svm_model *model)
     size_t v = 0;
     while (!variants[v].q16)
         v++;
-    return q16_pack(model->fast) && pf__svm_fast_set_variant(model, v) ? PF_OK : PF_ERR_NOMEM;
+    return pf__svm_fast_set_variant(model, v) ? PF_OK : PF_ERR_NOMEM; /* q16 is always usable */
 #else
     (void)model;
     return PF_OK;
@@ -829,7 +829,7 @@ struct N(chunk) {
     float *dec;          /* the chunk's first decision value */
     float two_gamma, lo, hi;
 #ifdef FAST_Q16
-    const int16_t *xq;   /* the chunk's inputs as integers, 2 pairs apart */
+    const int16_t *xq;   /* the chunk's inputs as integers, one every 2 pairs entries */
     size_t pairs;        /* feature pairs used: (d + 1) / 2 */
     const float *x_inv;  /* 1 / an input's scale */
 #endif
