@@ -69,6 +69,7 @@ enum pf_status pf__svm_fast_for_ranking(pf_svm_model *model);
 
 size_t pf__svm_fast_variant_count(void);
 const char *pf__svm_fast_variant_name(size_t v);
+size_t pf__svm_fast_variant_named(const char *name); /* count when there is none */
 bool pf__svm_fast_variant_usable(size_t v);
 size_t pf__svm_fast_variant(const pf_svm_model *model);
 bool pf__svm_fast_set_variant(pf_svm_model *model, size_t v);

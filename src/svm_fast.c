@@ -459,6 +459,14 @@ const char *pf__svm_fast_variant_name(size_t v)
     return v < N_VARIANTS ? variants[v].name : NULL;
 }
 
+size_t pf__svm_fast_variant_named(const char *name)
+{
+    size_t v = 0;
+    while (v < N_VARIANTS && strcmp(variants[v].name, name))
+        v++;
+    return v;
+}
+
 bool pf__svm_fast_variant_usable(size_t v)
 {
     return v < N_VARIANTS && variants[v].usable();

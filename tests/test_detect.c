@@ -492,9 +492,7 @@ static void test_levels_on_threads(void **state)
 static void test_q16_detector(void **state)
 {
     (void)state;
-    size_t q16 = 0;
-    while (q16 < pf__svm_fast_variant_count() && strcmp(pf__svm_fast_variant_name(q16), "q16"))
-        q16++;
+    const size_t q16 = pf__svm_fast_variant_named("q16");
     if (q16 == pf__svm_fast_variant_count()) {
         print_message("no q16 variant on this target, not tested\n");
         return;

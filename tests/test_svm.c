@@ -937,9 +937,7 @@ static void check_q16_bound(const pair_of_models *m, const float *xf, size_t n, 
 static void test_fast_q16_bound(void **state)
 {
     (void)state;
-    size_t q16 = 0;
-    while (q16 < pf__svm_fast_variant_count() && strcmp(pf__svm_fast_variant_name(q16), "q16"))
-        q16++;
+    const size_t q16 = pf__svm_fast_variant_named("q16");
     if (q16 == pf__svm_fast_variant_count()) {
         print_message("no q16 variant on this target, not tested\n");
         return;
