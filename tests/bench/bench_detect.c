@@ -1,6 +1,7 @@
 /* Heatmap and detector benchmarks, with the shipped default model: the corner heatmap of a
  * 640x480 scene in full and through the cascade (and how many of the full heatmap's top-K
- * candidates the cascade keeps), and pf_detect() on 640x480 scenes; one thread. */
+ * candidates the cascade keeps), and pf_detect() on 640x480 scenes and on them at 320x240;
+ * one thread. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -103,7 +104,7 @@ int main(void)
      * types. */
     enum { N_DET = 9 };
     double times[N_DET], times2[N_DET], untyped[N_DET], untyped12[N_DET], stage[5] = {0};
-    double search_untyped = 0;
+    double search_untyped = 0, qvga[N_DET], qvga_search = 0, qvga_levels = 0;
     pf_detect_options two, plain, plain12;
     pf_detect_options_default(&two);
     two.threads = 2;
@@ -143,6 +144,20 @@ int main(void)
             return 1;
         untyped12[s] = bench_now_ms() - t0;
         pf_detections_free(r);
+        /* The scene at 320x240, as the demo page's webcam path sends its frames. */
+        pf_image *gray, *small;
+        if (pf_intensity(&v, &gray) != PF_OK || pf_image_resize(gray, 320, 240, &small) != PF_OK)
+            return 1;
+        pf_image_view q = {small->data, 320, 240, small->stride * sizeof(float), PF_GRAYF32};
+        t0 = bench_now_ms();
+        if (pf_detect(det, &q, NULL, &r) != PF_OK)
+            return 1;
+        qvga[s] = bench_now_ms() - t0;
+        qvga_search += r->timing.search_ms;
+        qvga_levels += (double)r->n_levels;
+        pf_detections_free(r);
+        pf_image_free(small);
+        pf_image_free(gray);
         free(px);
     }
     qsort(times, N_DET, sizeof times[0], compare_double);
@@ -162,6 +177,12 @@ int main(void)
     bench_print("detect.vga_untyped_search_ms", search_untyped / N_DET);
     bench_print("detect.types_search_speedup", search_untyped / stage[3]);
     bench_print("detect.vga_untyped_k12_ms", untyped12[N_DET / 2]);
+    /* What the page's frame rate is up against: the same scenes at 320x240 (their levels
+     * enlarged for cubes of a fifth of the frame), natively, one thread. */
+    qsort(qvga, N_DET, sizeof qvga[0], compare_double);
+    bench_print("detect.qvga_ms", qvga[N_DET / 2]);
+    bench_print("detect.qvga_search_ms", qvga_search / N_DET);
+    bench_print("detect.qvga_levels", qvga_levels / N_DET);
     pf_features_free(bank);
     pf_detector_free(det);
     return 0;
