@@ -14,6 +14,7 @@ static const char usage_text[] =
     "cascade. Every image is first scaled so that its cubes measure --size pixels.\n"
     "  --data FILE[:A-B]   imglab XML or real-rubik JSON; images A..B only (from 1); repeatable\n"
     "  --synth N           also N synthetic scenes (pf_synth), seeds from --synth-seed (default 1000)\n"
+    "  --synth-clutter     those scenes with pf_synth's clutter (default: without)\n"
     "  --size PX           the cube size to train at (default 80)\n"
     "  --out FILE          the model (default corner.model)\n"
     "  --prefilter-out F   the linear prefilter (default FILE with .prefilter appended)\n"

@@ -182,15 +182,17 @@ int cli_dataset_add_file(cli_dataset *d, const char *spec, double target_size)
     return rc;
 }
 
-int cli_dataset_add_synth(cli_dataset *d, size_t n, uint64_t seed, double target_size)
+int cli_dataset_add_synth(cli_dataset *d, size_t n, uint64_t seed, double target_size, int clutter)
 {
     pf_synth_params sp;
     pf_synth_params_default(&sp);
     sp.width = 320;
     sp.height = 240;
-    /* No clutter: its box-like shapes carry corners the truth does not list, which would be
-     * learnt (and mined) as negatives. Cubes at about the target size, 0.75 to 1.3 times it. */
-    sp.effects &= ~PF_SYNTH_CLUTTER;
+    /* No clutter unless asked: its box-like shapes carry corners the truth does not list,
+     * which are learnt (and mined) as negatives (measured worse: README, "How much the
+     * training draw matters"). Cubes at about the target size, 0.75 to 1.3 times it. */
+    if (!clutter)
+        sp.effects &= ~PF_SYNTH_CLUTTER;
     if (target_size > 0) {
         sp.min_size = 0.75 * target_size / (double)sp.height;
         sp.max_size = 1.3 * target_size / (double)sp.height;
@@ -251,6 +253,10 @@ size_t cli_dataset_views(const cli_dataset *d, pf_corner_image *out)
 int cli_dataset_option(int argc, char **argv, int *i, cli_dataset_options *o)
 {
     const char *a = argv[*i], *v = *i + 1 < argc ? argv[*i + 1] : NULL;
+    if (!strcmp(a, "--synth-clutter")) {
+        o->synth_clutter = 1;
+        return 1;
+    }
     if (!v)
         return 0;
     if (!strcmp(a, "--data")) {
@@ -274,7 +280,8 @@ int cli_dataset_load(const cli_dataset_options *o, cli_dataset *d)
     for (size_t k = 0; k < o->n_data; k++)
         if (cli_dataset_add_file(d, o->data[k], o->size) != 0)
             return -1;
-    if (o->synth > 0 && cli_dataset_add_synth(d, o->synth, o->synth_seed, o->size) != 0)
+    if (o->synth > 0 &&
+        cli_dataset_add_synth(d, o->synth, o->synth_seed, o->size, o->synth_clutter) != 0)
         return -1;
     if (d->n == 0) {
         fprintf(stderr, "partfit: no training images (give --data or --synth)\n");

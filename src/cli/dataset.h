@@ -18,12 +18,13 @@ typedef struct cli_dataset {
 } cli_dataset;
 
 /* The options of the commands that read training images: --data (repeatable), --synth,
- * --synth-seed, --size. */
+ * --synth-seed, --synth-clutter, --size. */
 typedef struct cli_dataset_options {
     const char *data[64];
     size_t n_data;
     size_t synth;
     uint64_t synth_seed;
+    int synth_clutter; /* the scenes with pf_synth's clutter (default: without) */
     double size;
 } cli_dataset_options;
 
@@ -36,8 +37,9 @@ int cli_dataset_load(const cli_dataset_options *o, cli_dataset *d);
  * that its median cube measures target_size pixels (0: as it is). 0 on success; on failure a
  * message on stderr. */
 int cli_dataset_add_file(cli_dataset *d, const char *spec, double target_size);
-/* n synthetic 320x240 scenes from pf_synth, seeds seed .. seed + n - 1, cubes near target_size. */
-int cli_dataset_add_synth(cli_dataset *d, size_t n, uint64_t seed, double target_size);
+/* n synthetic 320x240 scenes from pf_synth, seeds seed .. seed + n - 1, cubes near target_size,
+ * with clutter or without. */
+int cli_dataset_add_synth(cli_dataset *d, size_t n, uint64_t seed, double target_size, int clutter);
 /* The items as the trainer's views (out holds d->n); returns d->n. */
 size_t cli_dataset_views(const cli_dataset *d, pf_corner_image *out);
 void cli_dataset_free(cli_dataset *d);
