@@ -290,7 +290,10 @@ typedef struct pf_annotations {
  *   Emscripten) and a float exp() accurate to a few ulp. Guarantee: wherever an exact decision
  *   value d satisfies |d| > 1e-4 * scale, with scale = |rho| + sum_i |coef_i K(x, s_i)|, the
  *   fast value has the same sign (so labels agree whenever every pairwise value is that
- *   clear); in practice fast values are within about 1e-6 * scale of exact ones.
+ *   clear); in practice fast values are within about 1e-6 * scale of exact ones. One
+ *   exception: in WebAssembly a detector's own SVMs (those pf_detector_describe() hands out)
+ *   take 16-bit integer dot products, twice as fast there, whose error can reach about
+ *   sqrt(dim) / 46000 of |x| |s| in a dot product (README, "The q16 variant").
  *
  * Input vectors. Sparse: n (index, value) pairs, indices >= 0 and strictly increasing (no -1
  * terminator), values any double (non-finite values give what libsvm gives). Dense: x[j] is
