@@ -58,20 +58,21 @@ void pf__svm_fast_free(struct pf__svm_fast *fast);
 
 /* Fast mode's kernel variants (svm_fast.c), for the tests and benchmarks: variant v in
  * 0 .. count - 1 has a name ("avx512", "avx2", "portable": widest first; then "q16", the
- * integer one) and is usable when this CPU runs it. A model takes the first usable one when it is loaded;
- * pf__svm_fast_set_variant() switches it to another (false, and no change, if v is not usable
- * or the model has no fast mode). Not for use while other threads predict with the model.
- * pf__svm_fast_variant() is count for a model without fast mode. */
-/* A model the library owns (a detector's) switched to the fastest variant whose precision
- * suffices to rank and classify (heatmaps, part types): q16 where it is the faster one
- * (WebAssembly), else unchanged. PF_ERR_NOMEM leaves it unchanged. */
-enum pf_status pf__svm_fast_for_ranking(pf_svm_model *model);
-
+ * integer one) and is usable when this CPU runs it. A model takes the first usable one when
+ * it is loaded; pf__svm_fast_set_variant() switches it to another (false, and no change, if v
+ * is not usable, the model has no fast mode or memory runs out). Not for use while other
+ * threads predict with the model. pf__svm_fast_variant() is count for a model without fast
+ * mode. */
 size_t pf__svm_fast_variant_count(void);
 const char *pf__svm_fast_variant_name(size_t v);
 size_t pf__svm_fast_variant_named(const char *name); /* count when there is none */
 bool pf__svm_fast_variant_usable(size_t v);
 size_t pf__svm_fast_variant(const pf_svm_model *model);
 bool pf__svm_fast_set_variant(pf_svm_model *model, size_t v);
+
+/* A model the library owns (a detector's) switched to the fastest variant whose precision
+ * suffices to rank and classify (heatmaps, part types): q16 where it is the faster one
+ * (WebAssembly), else unchanged. PF_ERR_NOMEM leaves it unchanged. */
+enum pf_status pf__svm_fast_for_ranking(pf_svm_model *model);
 
 #endif
