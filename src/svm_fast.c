@@ -1039,7 +1039,7 @@ FAST_TARGET static bool N(fast_batch)(const struct pf__svm_fast *f, size_t n_use
                           .lo = f->gamma >= 0 ? EXP_LO : 0, .hi = f->gamma >= 0 ? 0 : EXP_HI};
 #ifdef FAST_Q16
     float x_inv[FAST_CHUNK];
-    ch.pairs = (ch.d + 1) / 2;
+    ch.pairs = pairs; /* as the buffer was sized */
     ch.x_inv = x_inv;
     ch.xq = xq;
 #endif
@@ -1049,7 +1049,7 @@ FAST_TARGET static bool N(fast_batch)(const struct pf__svm_fast *f, size_t n_use
         ch.dec = dec + i0 * f->n_dec;
 #ifdef FAST_Q16
         for (size_t i = 0; i < c; i++) { /* an odd d's last pair stays (x, 0) */
-            x_inv[i] = N(q16_input)(ch.x + i * dim, ch.d, dim, xq + i * 2 * ch.pairs, &x_norm[i]);
+            x_inv[i] = N(q16_input)(ch.x + i * dim, ch.d, dim, xq + i * 2 * pairs, &x_norm[i]);
             x_norm[i] *= x_scale;
         }
 #endif
