@@ -410,6 +410,45 @@ static double cap_after(const search *s, size_t j, size_t r, size_t *pos)
     return cap_of(s, (list){a + *pos, len - *pos});
 }
 
+/* completion() for an untyped search, with no candidate taken twice: n undecided points, point
+ * i taking an unused candidate ranked below floor[i] (SIZE_MAX: anywhere), none the rank skip.
+ * Their choices are nested sets (suffixes of the ranks), so candidates can be taken by
+ * distinct points iff, in rank order, the i-th of them ranks below at least i + 1 floors
+ * (Hall's condition). Taking candidates in rank order whenever that still holds is the
+ * greedy of a matroid (the transversal one): its first p picks are the best p, so the best
+ * total with any number missing is exact. It is at most completion() of the points' caps, and
+ * often less: there every point counts the same best candidate. (With part types the sets are
+ * not nested; a matching per candidate cost the detector's searches more than it saved.) */
+static double distinct_completion(const search *s, const size_t *floor, size_t n, size_t skip,
+                                  size_t k_left)
+{
+    size_t above[PF_MAX_PARTS]; /* floor + 1 (0 for none), ascending */
+    for (size_t i = 0; i < n; i++) {
+        size_t v = floor[i] == SIZE_MAX ? 0 : floor[i] + 1, k = i;
+        for (; k > 0 && above[k - 1] > v; k--)
+            above[k] = above[k - 1];
+        above[k] = v;
+    }
+    double sum = 0;
+    size_t taken = 0, open = 0; /* open: the points whose floor rank r is below */
+    for (size_t r = n ? above[0] : s->n; r < s->n && taken < n; r++) {
+        if (s->used[r] || r == skip)
+            continue;
+        double v = s->beta * s->c[r].conf;
+        if (v <= -s->mu && taken + k_left >= n)
+            break; /* missing is worth more, from here on */
+        while (open < n && above[open] <= r)
+            open++;
+        if (taken < open) {
+            sum += v;
+            taken++;
+        }
+    }
+    if (taken + k_left < n)
+        return -INFINITY;
+    return sum - s->mu * (double)(n - taken);
+}
+
 /* The model side of the fit of a set of points: from the model's table, or a small cache. */
 static const pf__subset *subset_of(search *s, uint32_t mask, pf__subset *scratch)
 {
@@ -603,8 +642,18 @@ static void node(search *s, state *st, list *parent, size_t depth)
     for (size_t i = 0; i < nu; i++)
         g[i] = cap_of(s, lists[undecided[i]]);
     size_t k_left = s->max_missing - st->n_missing;
-    double ub = s->beta * st->conf - s->mu * (double)st->n_missing +
-                completion(g, nu, k_left, s->mu);
+    double base = s->beta * st->conf - s->mu * (double)st->n_missing;
+    double ub = base + completion(g, nu, k_left, s->mu);
+    /* Untyped and straight from a seed, the lists are the ranks below the floors. */
+    double distinct = INFINITY;
+    if (s->untyped && !parent) {
+        size_t floor[PF_MAX_PARTS];
+        for (size_t i = 0; i < nu; i++)
+            floor[i] = st->has_floor[undecided[i]] ? st->floor_rank[undecided[i]] : SIZE_MAX;
+        distinct = base + distinct_completion(s, floor, nu, SIZE_MAX, k_left);
+        if (distinct < ub)
+            ub = distinct;
+    }
     if (ub < bound - tol)
         return;
 
@@ -683,7 +732,6 @@ again:
                 }
                 value[i] = best;
             }
-            double base = s->beta * st->conf - s->mu * (double)st->n_missing;
             if (base - r / (2 * smax) + completion(value, nu, k_left, s->mu) < bound - tol)
                 return;
             /* Less slack in the confidences (the slack that bounds the scale must come from
@@ -691,6 +739,8 @@ again:
             for (size_t i = 0; i < nu; i++)
                 g[i] = cap_of(s, lists[undecided[i]]);
             ub = base + completion(g, nu, k_left, s->mu);
+            if (distinct < ub)
+                ub = distinct;
             if (ub < bound - tol)
                 return;
             if (round == 0 && ub - bound + tol < 0.5 * gamma) {
@@ -1333,7 +1383,9 @@ static bool seed_may_win(search *s, const seed *sd, hyp *h, size_t r, double bas
              * ones, which errs on the safe side). The slack must come from the confidences
              * alone: chi2 / 2 <= confidences - bound. */
             g[i] = cap;
-            ub = base + completion(g, n_others, s->kleft, s->mu);
+            double ub_caps = base + completion(g, n_others, s->kleft, s->mu);
+            if (ub_caps < ub)
+                ub = ub_caps; /* (the caller's may be the distinct bound, and lower) */
             if (ub < bound - tol)
                 return false;
             gamma = ub - bound + tol;
@@ -1347,6 +1399,19 @@ static bool seed_may_win(search *s, const seed *sd, hyp *h, size_t r, double bas
         !s->accept_near((const double(*)[3])L, dmax * (1 + 1e-9), s->accept_user))
         return false;
     return true;
+}
+
+/* distinct_completion() of the undecided points but j, one independent of the seed, when
+ * candidate r joins the seed as j: the others independent rank below r, the dependent ones
+ * below the member they became dependent at. (Untyped, which one j is does not matter.) */
+static double others_distinct(const search *s, const state *st, const seed *sd, size_t r,
+                              size_t j, size_t k_left)
+{
+    size_t floor[PF_MAX_PARTS], n = 0;
+    for (size_t q = 0; q < s->m; q++)
+        if (st->assign[q] == UNDECIDED && q != j)
+            floor[n++] = sd->level[q] ? sd->rank[sd->level[q] - 1] : r;
+    return distinct_completion(s, floor, n, r, k_left);
 }
 
 /* The seed's last member: every candidate ranked below the others, as every model point still
@@ -1392,6 +1457,10 @@ static void last_level(search *s, state *st, seed *sd)
         for (size_t q = 0; q < m; q++)
             if (st->assign[q] == UNDECIDED && !sd->level[q])
                 after[q] = s->untyped ? next : cap_after(s, q, r, &pos[q]);
+        /* Untyped, the points independent of the seed are interchangeable: one distinct bound
+         * serves every hypothesis. */
+        double distinct =
+            s->untyped ? base + others_distinct(s, st, sd, r, H[0].j, s->kleft) : INFINITY;
         for (size_t k = 0; k < nh; k++) {
             hyp *h = &H[k];
             double *g = g_all[k];
@@ -1400,6 +1469,8 @@ static void last_level(search *s, state *st, seed *sd)
                 g[i] = sd->level[q] ? fixed_cap[q] : after[q];
             }
             ub_of[k] = base + completion(g, h->n_others, s->kleft, s->mu);
+            if (distinct < ub_of[k])
+                ub_of[k] = distinct;
             if (ub_of[k] > best_ub)
                 best_ub = ub_of[k];
         }
@@ -1485,6 +1556,12 @@ static void seed_level(search *s, state *st, seed *sd)
             after[indep[i]] = cap_after(s, indep[i], r, &pos[i]);
         double bound = bound_of(s), tol = tol_of(bound);
         double best_ub = -INFINITY, ub_of[PF_MAX_PARTS];
+        double base = s->beta * (st->conf + s->c[r].conf) - s->mu * (double)st->n_missing;
+        size_t k_left = s->max_missing - st->n_missing;
+        /* As in last_level: untyped, one distinct bound serves every point. */
+        double distinct =
+            s->untyped && n_indep ? base + others_distinct(s, st, sd, r, indep[0], k_left)
+                                  : INFINITY;
         for (size_t i = 0; i < n_indep; i++) {
             size_t j = indep[i];
             double g[PF_MAX_PARTS];
@@ -1492,8 +1569,9 @@ static void seed_level(search *s, state *st, seed *sd)
             for (size_t q = 0; q < m; q++)
                 if (st->assign[q] == UNDECIDED && q != j)
                     g[ng++] = sd->level[q] ? fixed_cap[q] : after[q];
-            double ub = s->beta * (st->conf + s->c[r].conf) - s->mu * (double)st->n_missing +
-                        completion(g, ng, s->max_missing - st->n_missing, s->mu);
+            double ub = base + completion(g, ng, k_left, s->mu);
+            if (distinct < ub)
+                ub = distinct;
             ub_of[j] = ub;
             if (ub > best_ub)
                 best_ub = ub;
