@@ -31,6 +31,7 @@
   const ctx = canvas.getContext('2d');
   const controls = {
     threshold: $('threshold'), k: $('k'), missing: $('missing'), threads: $('threads'), types: $('types'),
+    slots: $('slots'),
     showHeat: $('show-heat'), opacity: $('opacity'), showCand: $('show-cand'), showTruth: $('show-truth'),
   };
 
@@ -43,37 +44,67 @@
     detections: 0,
   };
 
-  // ---- the worker ---------------------------------------------------------------------------
+  // ---- the workers --------------------------------------------------------------------------
 
-  const worker = new Worker('worker.js');
-  const pending = new Map();
-  let nextId = 1;
+  // A worker and its requests: request(msg) posts msg with an id and resolves with the reply.
+  // name 'frames' makes a worker of the frame pool below (one thread, see worker.js).
+  function startWorker(name, onReadyMessage) {
+    const w = new Worker('worker.js', name ? {name} : {});
+    const pending = new Map();
+    let nextId = 1;
+    w.onmessage = (ev) => {
+      const msg = ev.data;
+      if (msg.type === 'ready') {
+        onReadyMessage(msg);
+        return;
+      }
+      const p = pending.get(msg.id);
+      if (!p) return;
+      pending.delete(msg.id);
+      if (msg.error) p.reject(new Error(msg.error));
+      else p.resolve(msg);
+    };
+    const request = (msg, transfer = []) => new Promise((resolve, reject) => {
+      const id = nextId++;
+      pending.set(id, {resolve, reject});
+      w.postMessage({...msg, id}, transfer);
+    });
+    return {worker: w, request};
+  }
+
   let resolveReady, rejectReady;
   const ready = new Promise((res, rej) => { resolveReady = res; rejectReady = rej; });
-
-  worker.onmessage = (ev) => {
-    const msg = ev.data;
-    if (msg.type === 'ready') {
-      onReady(msg);
-      return;
-    }
-    const p = pending.get(msg.id);
-    if (!p) return;
-    pending.delete(msg.id);
-    if (msg.error) p.reject(new Error(msg.error));
-    else p.resolve(msg);
-  };
-  worker.onerror = (ev) => {
+  const main = startWorker(null, onReady);
+  main.worker.onerror = (ev) => {
     setStatus(`The worker failed: ${ev.message}`, 'error');
     rejectReady(new Error(ev.message));
   };
+  const request = main.request;
 
-  function request(msg, transfer = []) {
-    return new Promise((resolve, reject) => {
-      const id = nextId++;
-      pending.set(id, {resolve, reject});
-      worker.postMessage({...msg, id}, transfer);
-    });
+  // The webcam's frames do not depend on each other, so it keeps several in flight (the
+  // "frames at once" control; by default one a core, up to 4), each on one thread in a worker
+  // of its own: every core stays busy, where a frame's levels on threads leave cores idle while
+  // its longest level finishes. More frames a second; each comes back as late as one thread
+  // makes it. The pool is the main worker and up to 3 more, made when first needed.
+  const FRAME_SLOTS = Math.max(1, Math.min(navigator.hardwareConcurrency || 1, 4));
+  const framePool = [ready.then(() => main)]; // promises of members, made as first needed
+
+  function framePoolReady(n) {
+    while (framePool.length < n) {
+      const i = framePool.length;
+      framePool.push(new Promise((resolve, reject) => {
+        const fail = (why) => {
+          framePool.length = Math.min(framePool.length, i); // try again next time
+          reject(new Error(`frame worker: ${why}`));
+        };
+        const member = startWorker('frames', (msg) => {
+          if (msg.fatal || !msg.detector) fail(msg.fatal || msg.detectorError);
+          else resolve(member);
+        });
+        member.worker.onerror = (ev) => fail(ev.message);
+      }));
+    }
+    return Promise.all(framePool.slice(0, n));
   }
 
   function onReady(msg) {
@@ -111,6 +142,7 @@
     controls.k.value = String(PAGE_K);
     controls.missing.value = controls.missing.max;
     controls.threads.value = controls.threads.max;
+    controls.slots.value = String(FRAME_SLOTS);
     controls.types.checked = true;
     showValues();
   }
@@ -120,6 +152,7 @@
     $('k-out').textContent = controls.k.value;
     $('missing-out').textContent = controls.missing.value;
     $('threads-out').textContent = controls.threads.value;
+    $('slots-out').textContent = controls.slots.value;
     $('opacity-out').textContent = `${Math.round(controls.opacity.value * 100)}%`;
   }
 
@@ -134,6 +167,7 @@
     };
   }
 
+  controls.slots.addEventListener('input', showValues);
   for (const el of [controls.threshold, controls.k, controls.missing, controls.threads, controls.types]) {
     el.addEventListener('input', showValues);
     el.addEventListener('change', () => { if (!state.webcam) detectSource(); });
@@ -477,33 +511,56 @@
     $('webcam').textContent = 'Webcam';
   }
 
-  // One frame through the worker and onto the page, as the webcam's loop and the benchmark do.
-  // wanted() tells, once the result is back, whether it should still be shown.
-  async function detectFrame(image, label, wanted = () => true) {
+  // One frame through a worker of the pool: alone, on the page's threads, else on one thread.
+  async function detectFrame(member, slots, image) {
     const copy = new Uint8ClampedArray(image.data);
-    const {result} = await request({type: 'detect', image: {data: copy, width: image.width,
-      height: image.height}, opts: detectOptions()}, [copy.buffer]);
-    if (wanted()) {
-      state.source = {image, label, truth: null};
-      showResult(result);
-    }
+    const opts = {...detectOptions(), ...(slots > 1 ? {threads: 1} : {})};
+    const t0 = performance.now();
+    const {result} = await member.request({type: 'detect', image: {data: copy, width: image.width,
+      height: image.height}, opts}, [copy.buffer]);
+    result.timings.roundTrip = performance.now() - t0;
     return result;
   }
 
-  // A frame at a time at 320 pixels wide: grab, detect, draw, then the next one.
+  // Frames through `slots` workers of the pool at once, each worker taking the next frame as
+  // soon as it is done with one, while more() holds; grab() gives a frame, done(result) (if
+  // given) hears of every result. Frames can finish out of order: one is drawn (then
+  // shown(result) hears of it) if wanted() still holds and no later frame has been drawn.
+  async function runFrames(slots, label, {grab, more, wanted, shown, done}) {
+    const pool = await framePoolReady(slots);
+    let started = 0, drawn = 0;
+    await Promise.all(pool.map(async (member) => {
+      while (more()) {
+        const k = ++started, image = grab();
+        const result = await detectFrame(member, pool.length, image);
+        if (done) done(result);
+        if (wanted() && k > drawn) {
+          drawn = k;
+          state.source = {image, label, truth: null};
+          showResult(result);
+          shown(result);
+        }
+      }
+    }));
+  }
+
   async function webcamLoop(cam) {
     let last = performance.now();
-    while (state.webcam === cam) {
-      const {image} = pixelsOf(video, video.videoWidth, video.videoHeight, WEBCAM_WIDTH);
-      try {
-        await detectFrame(image, 'the webcam', () => state.webcam === cam);
-      } catch (err) {
-        reportError(err);
-        stopWebcam();
-      }
-      const now = performance.now();
-      cam.fps = cam.fps ? 0.8 * cam.fps + 0.2 * (1000 / (now - last)) : 1000 / (now - last);
-      last = now;
+    const live = () => state.webcam === cam;
+    try {
+      await runFrames(Number(controls.slots.value), 'the webcam', {
+        grab: () => pixelsOf(video, video.videoWidth, video.videoHeight, WEBCAM_WIDTH).image,
+        more: live,
+        wanted: live,
+        shown: () => {
+          const now = performance.now();
+          cam.fps = cam.fps ? 0.8 * cam.fps + 0.2 * (1000 / (now - last)) : 1000 / (now - last);
+          last = now;
+        },
+      });
+    } catch (err) {
+      reportError(err);
+      stopWebcam();
     }
   }
 
@@ -514,26 +571,47 @@
 
   // ---- for tests and benchmarks -------------------------------------------------------------
 
-  /* Frames per second of the webcam's path on the current picture scaled to width x height:
-   * a frame's pixels taken from a canvas, detected in the worker, the result drawn. */
-  async function benchmark(frames = 20, width = 320, height = 240) {
+  /* Frames per second of the webcam's path on the current picture scaled to width x height: a
+   * frame's pixels taken from a canvas, detected in the pool (`slots` frames at once; the
+   * webcam's by default), the result drawn. Each worker detects one frame first,
+   * untimed (a new worker's first call also compiles). Also: the mean round trip of a frame,
+   * and how many different results (candidates and objects) the frames gave (the same
+   * picture: 1). */
+  async function benchmark(frames = 20, width = 320, height = 240, slots = Number(controls.slots.value)) {
     await ready;
     if (!state.source) throw new Error('no picture');
-    const base = state.source;
-    const bitmap = await createImageBitmap(base.image);
+    const bitmap = await createImageBitmap(state.source.image);
     const g = new OffscreenCanvas(width, height).getContext('2d', {willReadFrequently: true});
-    const t0 = performance.now();
-    let result = null;
-    for (let i = 0; i < frames; i++) {
+    const grab = () => {
       g.drawImage(bitmap, 0, 0, width, height);
-      result = await detectFrame(g.getImageData(0, 0, width, height), `benchmark frame ${i + 1}`);
-    }
+      return g.getImageData(0, 0, width, height);
+    };
+    const pool = await framePoolReady(slots);
+    await Promise.all(pool.map((member) => detectFrame(member, pool.length, grab())));
+    let started = 0, roundTrips = 0, last = null, key = null;
+    const results = new Set();
+    const t0 = performance.now();
+    await runFrames(pool.length, 'benchmark frames', {
+      grab: () => { started++; return grab(); },
+      more: () => started < frames,
+      wanted: () => true,
+      shown: () => {},
+      done: (result) => {
+        roundTrips += result.timings.roundTrip;
+        key = JSON.stringify([result.candidates,
+          result.objects.map((o) => [o.score.toFixed(3), o.points.map((p) => p.map((v) => v.toFixed(3)))])]);
+        results.add(key);
+        last = result;
+      },
+    });
     const ms = performance.now() - t0;
     bitmap.close();
-    return {fps: (1000 * frames) / ms, frames, meanMs: ms / frames, objects: result.objects.length};
+    return {fps: (1000 * frames) / ms, frames, slots: pool.length, msPerFrame: ms / frames,
+      latencyMs: roundTrips / frames, distinctResults: results.size, resultKey: key,
+      objects: last.objects.length};
   }
 
-  window.partfitDemo = {ready, state, benchmark, randomScene, loadUrl, detectSource};
+  window.partfitDemo = {ready, state, benchmark, randomScene, loadUrl, detectSource, FRAME_SLOTS};
 
   window.addEventListener('resize', draw);
   buildExamples();

@@ -9,8 +9,10 @@
 /* global createPartfit */
 'use strict';
 // The threaded module where memory can be shared (the page is cross-origin isolated, as make
-// serve serves it), else the single-threaded one: the same detections either way.
-const THREADED = self.crossOriginIsolated === true && typeof SharedArrayBuffer === 'function';
+// serve serves it), else the single-threaded one: the same detections either way. The page's
+// frame pool (workers named 'frames') runs a frame a worker on one thread: single-threaded.
+const THREADED = self.name !== 'frames' && self.crossOriginIsolated === true &&
+  typeof SharedArrayBuffer === 'function';
 const SCRIPT = THREADED ? 'partfit-mt.js' : 'partfit.js';
 importScripts(SCRIPT);
 

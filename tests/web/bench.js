@@ -3,8 +3,9 @@
  * example scene detected natively (partfit detect), by the module under Node and in the page's
  * worker in headless Chromium, in one run and with the page's options (K = BENCH_K, default
  * 18, the library's, else the defaults); and frames per second of 320x240 frames through the page's webcam
- * path (grab, worker, draw). Each on one thread, then on threads (the threaded module, which the
- * page runs when served cross-origin isolated; wasm.browser_qvga_fps is the page's default).
+ * path (grab, worker, draw): a frame at a time on one thread, then on threads (the threaded
+ * module, which the page runs when served cross-origin isolated), then as the webcam sends them,
+ * a frame a worker at once, one worker a core (wasm.browser_qvga_fps: the page's default).
  *   node tests/web/bench.js BUILD_DIR      (BUILD_DIR/web built; BENCH_RUNS, BENCH_FRAMES)
  */
 'use strict';
@@ -61,7 +62,7 @@ async function main() {
   // Chromium: the same picture in the page's worker, then QVGA frames through the webcam path;
   // with the page's threads control at 1, then at its default (every thread the module has).
   const demo = await openDemo(web);
-  let browser, browserMt, fps, fpsMt, pageThreads;
+  let browser, browserMt, fps, fpsMt, fpsPool, pageThreads;
   try {
     const setThreads = (n) => demo.page.evaluate((v) => {
       const el = document.getElementById('threads');
@@ -79,10 +80,12 @@ async function main() {
     };
     await setThreads(1);
     browser = await inPage();
-    fps = await demo.page.evaluate((n) => window.partfitDemo.benchmark(n, 320, 240), frames);
+    fps = await demo.page.evaluate((n) => window.partfitDemo.benchmark(n, 320, 240, 1), frames);
     pageThreads = await setThreads('max');
     browserMt = await inPage();
-    fpsMt = await demo.page.evaluate((n) => window.partfitDemo.benchmark(n, 320, 240), frames);
+    fpsMt = await demo.page.evaluate((n) => window.partfitDemo.benchmark(n, 320, 240, 1), frames);
+    // The webcam's own path: a frame a worker at once, one a core (the page's default).
+    fpsPool = await demo.page.evaluate((n) => window.partfitDemo.benchmark(n, 320, 240), 2 * frames);
   } finally {
     await demo.close();
   }
@@ -92,7 +95,7 @@ async function main() {
   line('wasm.chromium_ms', browser);
   line('wasm.slowdown_vs_native', nodeMs / nativeMs);
   line('wasm.chromium_slowdown_vs_native', browser / nativeMs);
-  line('wasm.browser_qvga_ms', fps.meanMs);
+  line('wasm.browser_qvga_ms', fps.msPerFrame);
   line('wasm.browser_qvga_fps_1thread', fps.fps);
   // Threads: the page's default. Native on two threads beside them (the machine's cores).
   line('wasm.native_2threads_ms', median(native2));
@@ -101,8 +104,12 @@ async function main() {
   line('wasm.chromium_threads', pageThreads);
   line('wasm.chromium_threads_ms', browserMt);
   line('wasm.chromium_threads_speedup', browser / browserMt);
-  line('wasm.browser_qvga_threads_ms', fpsMt.meanMs);
-  line('wasm.browser_qvga_fps', fpsMt.fps);
+  line('wasm.browser_qvga_threads_ms', fpsMt.msPerFrame);
+  line('wasm.browser_qvga_fps_threads', fpsMt.fps);
+  line('wasm.browser_qvga_frame_workers', fpsPool.slots);
+  line('wasm.browser_qvga_pool_latency_ms', fpsPool.latencyMs);
+  line('wasm.browser_qvga_fps', fpsPool.fps);
+  line('wasm.browser_qvga_pool_speedup', fpsPool.fps / fpsMt.fps);
   line('wasm.module_kb', fs.statSync(path.join(build, 'wasm', 'partfit.wasm')).size / 1024);
   line('wasm.module_mt_kb', fs.statSync(path.join(build, 'wasm', 'partfit-mt.wasm')).size / 1024);
 }

@@ -103,6 +103,19 @@ test('the demo page detects, draws and reads files', {skip: !HAS_MODEL && `no de
     await page.click('#webcam');
     assert.equal(await page.textContent('#webcam'), 'Webcam');
 
+    // The webcam's frame pool: frames of one picture through every worker at once (one a core,
+    // up to 4) give one result - candidates and objects - the same as frames one at a time
+    // through the main worker.
+    await detectionAfter(page, () => page.click('.examples button:first-child'));
+    const cores = await page.evaluate(() => navigator.hardwareConcurrency || 1);
+    const pooled = await page.evaluate(() => window.partfitDemo.benchmark(4, 320, 240));
+    const alone = await page.evaluate(() => window.partfitDemo.benchmark(2, 320, 240, 1));
+    assert.equal(pooled.slots, Math.max(1, Math.min(cores, 4)));
+    assert.equal(alone.slots, 1);
+    assert.equal(pooled.distinctResults, 1, 'the same frame gave different results in the pool');
+    assert.equal(pooled.resultKey, alone.resultKey, 'the pool and the main worker disagree');
+    assert.ok(JSON.parse(pooled.resultKey)[0].length > 0, 'no candidates in the frames');
+
     // Back to the first example for the screenshot, the heatmap at its default opacity.
     await detectionAfter(page, () => page.click('.examples button:first-child'));
     await page.screenshot({path: path.join(BUILD, 'web-test.png')});
