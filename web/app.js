@@ -525,7 +525,8 @@
   // Frames through `slots` workers of the pool at once, each worker taking the next frame as
   // soon as it is done with one, while more() holds; grab() gives a frame, done(result) (if
   // given) hears of every result. Frames can finish out of order: one is drawn (then
-  // shown(result) hears of it) if wanted() still holds and no later frame has been drawn.
+  // shown(result), if given, hears of it) if wanted() still holds and no later frame has been
+  // drawn.
   async function runFrames(slots, label, {grab, more, wanted, shown, done}) {
     const pool = await framePoolReady(slots);
     let started = 0, drawn = 0;
@@ -538,7 +539,7 @@
           drawn = k;
           state.source = {image, label, truth: null};
           showResult(result);
-          shown(result);
+          if (shown) shown(result);
         }
       }
     }));
@@ -595,7 +596,6 @@
       grab: () => { started++; return grab(); },
       more: () => started < frames,
       wanted: () => true,
-      shown: () => {},
       done: (result) => {
         roundTrips += result.timings.roundTrip;
         key = JSON.stringify([result.candidates,
