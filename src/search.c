@@ -566,22 +566,41 @@ static bool partial_fit(search *s, const state *st, pfit *out, pf__subset *scrat
 
 /* ---- phase 2: completing an assignment ------------------------------------------------- */
 
+/* The grid cells a disc of rho2 around (px, py) touches, x0..x1 by y0..y1; false for none. A
+ * candidate in the disc lies in one of them: the cells' bounds and the candidates' cells
+ * (build_grid) are rounded differently, by an ulp, but every disc carries a relative margin
+ * of 1e-9. Truncation equals floor wherever it matters (negatives clamp to 0). */
+typedef struct cell_box {
+    size_t x0, x1, y0, y1;
+} cell_box;
+
+static inline __attribute__((always_inline)) bool disc_cells(const search *s, double px,
+                                                             double py, double rho2,
+                                                             cell_box *b)
+{
+    double rho = sqrt(rho2);
+    double fx0 = (px - rho - s->gx0) * s->inv_cell, fx1 = (px + rho - s->gx0) * s->inv_cell;
+    double fy0 = (py - rho - s->gy0) * s->inv_cell, fy1 = (py + rho - s->gy0) * s->inv_cell;
+    if (fx1 < 0 || fy1 < 0 || fx0 >= (double)s->gw || fy0 >= (double)s->gh)
+        return false;
+    b->x0 = fx0 < 0 ? 0 : (size_t)fx0;
+    b->y0 = fy0 < 0 ? 0 : (size_t)fy0;
+    b->x1 = fx1 >= (double)s->gw ? s->gw - 1 : (size_t)fx1;
+    b->y1 = fy1 >= (double)s->gh ? s->gh - 1 : (size_t)fy1;
+    return true;
+}
+
 static void gather_grid(const search *s, size_t j, list from, double px, double py, double rho2,
                         size_t *out, size_t *n_out)
 {
     /* Which cells the disc touches; fall back to the list when that is not fewer. */
-    double rho = sqrt(rho2);
-    double fx0 = floor((px - rho - s->gx0) / s->cell), fx1 = floor((px + rho - s->gx0) / s->cell);
-    double fy0 = floor((py - rho - s->gy0) / s->cell), fy1 = floor((py + rho - s->gy0) / s->cell);
-    if (fx1 < 0 || fy1 < 0 || fx0 >= (double)s->gw || fy0 >= (double)s->gh) {
+    cell_box b;
+    if (!disc_cells(s, px, py, rho2, &b)) {
         *n_out = 0;
         return;
     }
-    size_t x0 = fx0 < 0 ? 0 : (size_t)fx0, y0 = fy0 < 0 ? 0 : (size_t)fy0;
-    size_t x1 = fx1 >= (double)s->gw ? s->gw - 1 : (size_t)fx1;
-    size_t y1 = fy1 >= (double)s->gh ? s->gh - 1 : (size_t)fy1;
     size_t n = 0;
-    double cells = (double)(x1 - x0 + 1) * (double)(y1 - y0 + 1);
+    double cells = (double)(b.x1 - b.x0 + 1) * (double)(b.y1 - b.y0 + 1);
     size_t floor_rank = from.len ? from.item[0] : SIZE_MAX; /* items are > the real floor */
     if (cells * 2 >= (double)from.len) {
         for (size_t k = 0; k < from.len; k++) {
@@ -593,8 +612,8 @@ static void gather_grid(const search *s, size_t j, list from, double px, double 
         *n_out = n;
         return;
     }
-    for (size_t gy = y0; gy <= y1; gy++)
-        for (size_t gx = x0; gx <= x1; gx++) {
+    for (size_t gy = b.y0; gy <= b.y1; gy++)
+        for (size_t gx = b.x0; gx <= b.x1; gx++) {
             size_t k = gy * s->gw + gx;
             for (size_t q = s->cell_start[k]; q < s->cell_start[k + 1]; q++) {
                 size_t rank = s->cell_item[q];
@@ -1181,18 +1200,12 @@ static double best_in_disc(const search *s, size_t j, size_t floor_rank, double 
                            double rho2, double pen, double *cap)
 {
     *cap = -INFINITY;
-    double rho = sqrt(rho2);
-    /* Cell coordinates; truncation equals floor wherever it matters (negatives clamp to 0). */
-    double fx0 = (px - rho - s->gx0) * s->inv_cell, fx1 = (px + rho - s->gx0) * s->inv_cell;
-    double fy0 = (py - rho - s->gy0) * s->inv_cell, fy1 = (py + rho - s->gy0) * s->inv_cell;
-    if (fx1 < 0 || fy1 < 0 || fx0 >= (double)s->gw || fy0 >= (double)s->gh)
+    cell_box b;
+    if (!disc_cells(s, px, py, rho2, &b))
         return -INFINITY;
-    size_t x0 = fx0 < 0 ? 0 : (size_t)fx0, y0 = fy0 < 0 ? 0 : (size_t)fy0;
-    size_t x1 = fx1 >= (double)s->gw ? s->gw - 1 : (size_t)fx1;
-    size_t y1 = fy1 >= (double)s->gh ? s->gh - 1 : (size_t)fy1;
     double best = -INFINITY;
     int type = s->shape->type[j];
-    if ((double)(x1 - x0 + 1) * (double)(y1 - y0 + 1) * 2 >= (double)s->n) {
+    if ((double)(b.x1 - b.x0 + 1) * (double)(b.y1 - b.y0 + 1) * 2 >= (double)s->n) {
         list l = compat_after(s, j, true, floor_rank);
         for (size_t k = 0; k < l.len; k++) {
             const cand *c = &s->c[l.item[k]];
@@ -1208,8 +1221,8 @@ static double best_in_disc(const search *s, size_t j, size_t floor_rank, double 
         }
         return best;
     }
-    for (size_t gy = y0; gy <= y1; gy++)
-        for (size_t gx = x0; gx <= x1; gx++) {
+    for (size_t gy = b.y0; gy <= b.y1; gy++)
+        for (size_t gx = b.x0; gx <= b.x1; gx++) {
             size_t k = gy * s->gw + gx;
             for (size_t q = s->cell_start[k]; q < s->cell_start[k + 1]; q++) {
                 size_t rank = s->cell_item[q];
