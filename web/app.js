@@ -64,6 +64,11 @@
       if (msg.error) p.reject(new Error(msg.error));
       else p.resolve(msg);
     };
+    // A worker that fails answers nothing more: what it was asked fails with it.
+    w.addEventListener('error', (ev) => {
+      for (const p of pending.values()) p.reject(new Error(`the worker failed: ${ev.message}`));
+      pending.clear();
+    });
     const request = (msg, transfer = []) => new Promise((resolve, reject) => {
       const id = nextId++;
       pending.set(id, {resolve, reject});
@@ -90,21 +95,27 @@
   const framePool = [ready.then(() => main)]; // promises of members, made as first needed
 
   function framePoolReady(n) {
-    while (framePool.length < n) {
-      const i = framePool.length;
-      framePool.push(new Promise((resolve, reject) => {
-        const fail = (why) => {
-          framePool.length = Math.min(framePool.length, i); // try again next time
-          reject(new Error(`frame worker: ${why}`));
-        };
-        const member = startWorker('frames', (msg) => {
-          if (msg.fatal || !msg.detector) fail(msg.fatal || msg.detectorError);
-          else resolve(member);
-        });
-        member.worker.onerror = (ev) => fail(ev.message);
-      }));
+    for (let i = 1; i < n; i++) {
+      if (!framePool[i]) framePool[i] = startFrameWorker(i);
     }
     return Promise.all(framePool.slice(0, n));
+  }
+
+  // Member i of the pool; one that fails is dropped, to be made again when next needed.
+  function startFrameWorker(i) {
+    return new Promise((resolve, reject) => {
+      let member = null;
+      const fail = (why) => {
+        member.worker.terminate();
+        framePool[i] = null;
+        reject(new Error(`frame worker: ${why}`));
+      };
+      member = startWorker('frames', (msg) => {
+        if (msg.fatal || !msg.detector) fail(msg.fatal || msg.detectorError);
+        else resolve(member);
+      });
+      member.worker.addEventListener('error', (ev) => fail(ev.message));
+    });
   }
 
   function onReady(msg) {
