@@ -418,7 +418,8 @@ static double cap_after(const search *s, size_t j, size_t r, size_t *pos)
  * greedy of a matroid (the transversal one): its first p picks are the best p, so the best
  * total with any number missing is exact. It is at most completion() of the points' caps, and
  * often less: there every point counts the same best candidate. (With part types the sets are
- * not nested; a matching per candidate cost the detector's searches more than it saved.) */
+ * not nested; a matching per candidate, and a bound distinct within each type, each cost the
+ * detector's searches more than they saved.) */
 static double distinct_completion(const search *s, const size_t *floor, size_t n, size_t skip,
                                   size_t k_left)
 {
