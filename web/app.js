@@ -622,7 +622,7 @@
       objects: last.objects.length};
   }
 
-  window.partfitDemo = {ready, state, benchmark, randomScene, loadUrl, detectSource, FRAME_SLOTS};
+  window.partfitDemo = {ready, state, benchmark, randomScene, loadUrl, detectSource};
 
   window.addEventListener('resize', draw);
   buildExamples();
