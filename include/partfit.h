@@ -1125,7 +1125,9 @@ PF_API enum pf_status pf_detector_save_file(const pf_detector *detector, const c
 PF_API enum pf_status pf_detector_describe(const pf_detector *detector, pf_detector_desc *out);
 
 typedef struct pf_detect_options {
-    double min_size, max_size;  /* object sizes searched, over the shorter side; default 0.2, 0.9 */
+    double min_size, max_size;  /* object sizes searched, over the shorter side; default 0.2 and
+                                   0.5625 (levels for 0.5625, 0.35 and 0.22, which find cubes
+                                   up to about 0.7; 0.9 adds a level for larger ones) */
     double level_ratio;         /* scale ratio between pyramid levels, > 1; default 1.6 */
     size_t max_candidates;      /* K, candidates a level that may seed an object (the search's
                                    seed_candidates); default 18 (the search grows with about K^4;

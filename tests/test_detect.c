@@ -541,6 +541,35 @@ static void test_q16_detector(void **state)
     pf_detector_free(dq);
 }
 
+/* The default pyramid: levels for cubes of 0.5625, 0.35 and 0.22 of the shorter side; max_size
+ * 0.9 puts one level on top and leaves the others as they were (their candidates, which come
+ * level by level, coarsest first, are the same). */
+static void test_pyramid_levels(void **state)
+{
+    (void)state;
+    pf_detector *d = load_default();
+    pf_image_view v;
+    uint8_t *px = rendered_scene(78, 640, 480, &v);
+    pf_detect_options o;
+    pf_detect_options_default(&o);
+    pf_detections *usual, *larger;
+    assert_int_equal(pf_detect(d, &v, &o, &usual), PF_OK);
+    assert_int_equal(usual->n_levels, 3);
+    o.max_size = 0.9;
+    assert_int_equal(pf_detect(d, &v, &o, &larger), PF_OK);
+    assert_int_equal(larger->n_levels, 4);
+    assert_true(usual->n_candidates > 0 && larger->n_candidates > usual->n_candidates);
+    const pf_candidate *finer = larger->candidates + (larger->n_candidates - usual->n_candidates);
+    for (size_t k = 0; k < usual->n_candidates; k++) {
+        assert_true(finer[k].x == usual->candidates[k].x && finer[k].y == usual->candidates[k].y);
+        assert_true(finer[k].confidence == usual->candidates[k].confidence);
+    }
+    pf_detections_free(usual);
+    pf_detections_free(larger);
+    free(px);
+    pf_detector_free(d);
+}
+
 /* pf_detector_level_candidates() gives what pf_detect finds on a level: on an image that is
  * itself the one level (sizes chosen so), the same candidates; and bad arguments refused. */
 static void test_level_candidates(void **state)
@@ -1048,6 +1077,7 @@ int main(void)
         cmocka_unit_test(test_threads_share_a_detector),
         cmocka_unit_test(test_levels_on_threads),
         cmocka_unit_test(test_q16_detector),
+        cmocka_unit_test(test_pyramid_levels),
         cmocka_unit_test(test_level_candidates),
         cmocka_unit_test(test_reranker),
         cmocka_unit_test(test_part_types),
