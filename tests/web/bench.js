@@ -17,7 +17,7 @@ const {openDemo} = require('./browser.js');
 
 const build = path.resolve(process.argv[2] || 'build');
 const web = path.join(build, 'web');
-const runs = Number(process.env.BENCH_RUNS || 3);
+const runs = Number(process.env.BENCH_RUNS || 5);
 const frames = Number(process.env.BENCH_FRAMES || 10);
 const K = Number(process.env.BENCH_K || 18);
 const image = path.join(web, 'examples', 'scene_00000.png');
@@ -31,33 +31,42 @@ async function main() {
     console.error(`bench: no detector in ${web} (models/cube.pfd), WebAssembly figures skipped`);
     return;
   }
-  // Natively: pf_detect's own total, once a run, all in one process; one thread, then two.
-  const nativeRuns = (extra) => execFileSync(path.join(build, 'partfit'), ['detect', '--model', model, '--json',
-    '--quiet', '-K', String(K), ...extra, ...Array(runs).fill(image)], {encoding: 'utf8'}).trim().split('\n')
+  // Natively (pf_detect's own total) and under Node (the whole JS call: copy in, detection,
+  // results out), in turns: each round a native process that detects twice, the second timed,
+  // then one call of the module (warmed up by one untimed call). So both see the shared
+  // machine in the same phase; its speed moves by a third from one minute to the next.
+  const nativeRuns = (extra, n) => execFileSync(path.join(build, 'partfit'), ['detect', '--model', model, '--json',
+    '--quiet', '-K', String(K), ...extra, ...Array(n).fill(image)], {encoding: 'utf8'}).trim().split('\n')
     .map((l) => JSON.parse(l).timing_ms.total);
-  const native = nativeRuns([]), native2 = nativeRuns(['--threads', '2']);
-
-  // Node: the whole JS call (copy in, detection, results out), after one warm-up call; the
-  // single-threaded module, then the threaded one on all its threads.
   const pixels = readPng(image);
-  async function nodeRuns(script, opts) {
+  async function openModule(script, opts) {
     const {createPartfit} = require(path.join(build, 'wasm', script));
     const pf = await createPartfit();
     const det = pf.loadDetector(fs.readFileSync(model));
-    det.detect(pixels, {maxCandidates: K, ...opts});
-    const ms = [];
-    for (let i = 0; i < runs; i++) {
+    const time = () => {
       const t0 = performance.now();
       det.detect(pixels, {maxCandidates: K, ...opts});
-      ms.push(performance.now() - t0);
-    }
-    det.free();
-    const threads = pf.maxThreads;
-    pf.terminate(); // the threaded module's workers would keep Node running
-    return {ms, threads};
+      return performance.now() - t0;
+    };
+    time();
+    const close = () => {
+      det.free();
+      pf.terminate(); // the threaded module's workers would keep Node running
+    };
+    return {time, close, threads: pf.maxThreads};
   }
-  const node = (await nodeRuns('partfit.js', {})).ms;
-  const nodeMt = await nodeRuns('partfit-mt.js', {threads: 64});
+  const single = await openModule('partfit.js', {});
+  const native = [], node = [];
+  for (let i = 0; i < runs; i++) {
+    native.push(nativeRuns([], 2)[1]);
+    node.push(single.time());
+  }
+  single.close();
+  // Threads: the threaded module on all its threads, native code on two.
+  const native2 = nativeRuns(['--threads', '2'], runs);
+  const multi = await openModule('partfit-mt.js', {threads: 64});
+  const nodeMt = {ms: Array.from({length: runs}, multi.time), threads: multi.threads};
+  multi.close();
 
   // Chromium: the same picture in the page's worker, then QVGA frames through the webcam path;
   // with the page's threads control at 1, then at its default (every thread the module has).
