@@ -19,6 +19,9 @@
   // may complete one): the exact search's time grows with about K^4, and the bundle's part
   // types keep it to a fraction of a second.
   const PAGE_K = 18;
+  // "Large cubes": the library's levels stop at cubes of about 0.7 of the shorter side
+  // (max_size 0.5625); this adds the level for 0.9.
+  const LARGE_CUBES = 0.9;
   const WEBCAM_WIDTH = 320;
   // The wireframe: the outline 1..6 and the front vertex 0 joined to 1, 3 and 5.
   const CUBE_EDGES = [[1, 2], [2, 3], [3, 4], [4, 5], [5, 6], [6, 1], [0, 1], [0, 3], [0, 5]];
@@ -31,7 +34,7 @@
   const ctx = canvas.getContext('2d');
   const controls = {
     threshold: $('threshold'), k: $('k'), missing: $('missing'), threads: $('threads'), types: $('types'),
-    slots: $('slots'),
+    large: $('large'), slots: $('slots'),
     showHeat: $('show-heat'), opacity: $('opacity'), showCand: $('show-cand'), showTruth: $('show-truth'),
   };
 
@@ -155,6 +158,7 @@
     controls.threads.value = controls.threads.max;
     controls.slots.value = String(FRAME_SLOTS);
     controls.types.checked = true;
+    controls.large.checked = false;
     showValues();
   }
 
@@ -174,12 +178,14 @@
       maxMissing: Number(controls.missing.value),
       threads: Number(controls.threads.value),
       partTypes: controls.types.checked ? 1 : 0,
+      ...(controls.large.checked ? {maxSize: LARGE_CUBES} : {}),
       heatmap: true,
     };
   }
 
   controls.slots.addEventListener('input', showValues);
-  for (const el of [controls.threshold, controls.k, controls.missing, controls.threads, controls.types]) {
+  for (const el of [controls.threshold, controls.k, controls.missing, controls.threads, controls.types,
+    controls.large]) {
     el.addEventListener('input', showValues);
     el.addEventListener('change', () => { if (!state.webcam) detectSource(); });
   }

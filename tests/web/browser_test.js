@@ -85,6 +85,13 @@ test('the demo page detects, draws and reads files', {skip: !HAS_MODEL && `no de
     const drawn = distances.filter((d) => d < 40).length;
     assert.ok(drawn >= 7, `the wireframe's colour at only ${drawn} of 9 edges: ${distances}`);
 
+    // "Large cubes" adds the pyramid level for cubes of 0.9 of the shorter side.
+    const levelsOf = (d) => Number((d.caption.match(/on (\d+) pyramid levels/) || [])[1]);
+    const large = await detectionAfter(page, () => page.check('#large'));
+    assert.equal(levelsOf(first), 3, first.caption);
+    assert.equal(levelsOf(large), 4, large.caption);
+    await detectionAfter(page, () => page.uncheck('#large'));
+
     // A picture through the file input.
     const file = path.join(WEB, 'examples', 'scene_00001.png');
     const opened = await detectionAfter(page, () => page.setInputFiles('#file', file));
