@@ -1175,6 +1175,13 @@ typedef struct pf_detect_options {
     double max_search_fits;     /* > 0: each level's search may evaluate at most this many fits,
                                    else pf_detect returns PF_ERR_LIMIT (the search's max_fits);
                                    for bundles one does not trust. Default 0: no limit */
+    size_t roi_x, roi_y, roi_width, roi_height; /* a window of the image, in pixels: only its
+                                   pixels are looked at, as if it were the image (its edges are
+                                   the image's for the patches too), but the sizes stay
+                                   fractions of the whole image's shorter side and points come
+                                   back in the image's pixels. Both sizes 0 (the default): the
+                                   whole image; a window beyond the image is PF_ERR_ARG.
+                                   pf_detect_options_track() sets it for a video's next frame */
 } pf_detect_options;
 
 PF_API void pf_detect_options_default(pf_detect_options *options);
@@ -1182,6 +1189,7 @@ PF_API void pf_detect_options_default(pf_detect_options *options);
 /* A detected object. Points are in the image's pixels (origin at the top-left pixel's
  * centre), one for every model point: the candidate's position where observed, where the
  * fitted map puts the model point where missing. */
+
 typedef struct pf_object {
     char model[32];             /* the shape model's name */
     double score;               /* the search objective F (see pf_search) */
@@ -1209,7 +1217,9 @@ typedef struct pf_detections {
     pf_image *heatmap;          /* with keep_heatmap: a level's heatmap, else NULL */
     double heatmap_scale;       /* its level's scale s (level = image x s), and */
     size_t heatmap_step;        /* its step k: heatmap pixel (i, j) holds the margin at image
-                                   pixel ((k i + .5) / s - .5, (k j + .5) / s - .5) */
+                                   pixel ((k i + .5) / s - .5 + x0, (k j + .5) / s - .5 + y0),
+                                   where */
+    size_t heatmap_x0, heatmap_y0; /* is the window's origin (roi_x, roi_y; 0 for the image) */
     size_t n_levels;
     pf_detect_timing timing;
 } pf_detections;
@@ -1219,6 +1229,24 @@ typedef struct pf_detections {
 PF_API enum pf_status pf_detect(const pf_detector *detector, const pf_image_view *image,
                                 const pf_detect_options *options, pf_detections **out);
 PF_API void pf_detections_free(pf_detections *detections);
+
+/*
+ * Video: options for looking again, in the next frame (width x height, as the last), for an
+ * object pf_detect found in the last one: only near where it was, on the pyramid level it was
+ * found on. options (the caller's, e.g. its defaults) get a window (roi_*) around the object's
+ * points, grown on each side by margin (0 to 10; 0.5 suits a hand-held object at 10 frames a
+ * second) times the larger side of their box and cut to the image, and min_size = max_size =
+ * that level's; everything else stays. One level of a window costs a fraction of the whole
+ * pyramid (make bench: detect.track_speedup). What comes back is a detection of its own,
+ * not an update of the last: the caller decides when to look at the whole frame again - when
+ * the object is lost, and now and then for new ones. PF_ERR_ARG when the object lies wholly
+ * outside the frame or is not one pf_detect could give (its level_scale not positive, a point
+ * not finite).
+ */
+PF_API enum pf_status pf_detect_options_track(const pf_detector *detector,
+                                              const pf_object *previous, size_t width,
+                                              size_t height, double margin,
+                                              pf_detect_options *options);
 
 /* What pf_detect finds on one level, for tools that look at a level of their own (training,
  * evaluation): the heatmap of a level image (pf_intensity's, resized) by the detector's corner

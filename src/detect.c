@@ -23,6 +23,9 @@
 #define MAGIC "partfit-detector 1"
 #define MAX_THREADS 64
 #define MAX_UPSCALE 4.0
+/* The candidates a tracking window's level takes at most (pf_detect_options_track). */
+#define TRACK_CANDIDATES 12
+#define TRACK_EXTRA 10
 /* What a level accepts, in training sizes, and the least edge ratio of a cube (see plausible). */
 #define MIN_LEVEL_SIZE 0.55
 #define MAX_LEVEL_SIZE 1.8
@@ -614,6 +617,7 @@ void pf_detect_options_default(pf_detect_options *o)
     o->refine_radius = 3;
     o->threads = 1;
     o->max_search_fits = 0;
+    o->roi_x = o->roi_y = o->roi_width = o->roi_height = 0;
 }
 
 void pf_detections_free(pf_detections *r)
@@ -1357,6 +1361,82 @@ static void run_levels(const level_inputs *in, level_job *jobs, size_t n, size_t
 #endif
 }
 
+/* The part of the view the options' window covers (the whole view without one). */
+static enum pf_status window_of(const pf_image_view *view, const pf_detect_options *o,
+                                pf_image_view *window)
+{
+    enum pf_status st = pf_image_view_check(view);
+    if (st != PF_OK)
+        return st;
+    *window = *view;
+    if (o->roi_width == 0 && o->roi_height == 0)
+        return PF_OK;
+    if (o->roi_width == 0 || o->roi_height == 0 || o->roi_x >= view->width ||
+        o->roi_y >= view->height || o->roi_width > view->width - o->roi_x ||
+        o->roi_height > view->height - o->roi_y)
+        return PF_ERR_ARG;
+    window->data = (const unsigned char *)view->data + o->roi_y * view->stride +
+                   o->roi_x * pf_pixel_size(view->format);
+    window->width = o->roi_width;
+    window->height = o->roi_height;
+    return PF_OK;
+}
+
+/* An object found in a window, moved to the image's pixels. */
+static void shift_object(pf_object *o, double dx, double dy)
+{
+    for (size_t j = 0; j < o->n_points; j++) {
+        o->points[j][0] += dx;
+        o->points[j][1] += dy;
+    }
+    o->map[0][o->map_cols - 1] += dx;
+    o->map[1][o->map_cols - 1] += dy;
+}
+
+enum pf_status pf_detect_options_track(const pf_detector *d, const pf_object *previous,
+                                       size_t width, size_t height, double margin,
+                                       pf_detect_options *options)
+{
+    if (!d || !previous || !options)
+        return PF_ERR_NULL;
+    if (width == 0 || height == 0 || width > PF_IMAGE_MAX_SIDE || height > PF_IMAGE_MAX_SIDE)
+        return PF_ERR_SIZE;
+    if (!(margin >= 0 && margin <= 10) || previous->n_points == 0 ||
+        previous->n_points > PF_MAX_PARTS || !(previous->level_scale > 0) ||
+        !isfinite(previous->level_scale))
+        return PF_ERR_ARG;
+    for (size_t j = 0; j < previous->n_points; j++)
+        if (!(fabs(previous->points[j][0]) < 1e7 && fabs(previous->points[j][1]) < 1e7))
+            return PF_ERR_ARG; /* NaN too */
+    double box[4];
+    object_box(previous, box);
+    const double grow = margin * fmax(box[2] - box[0], box[3] - box[1]);
+    /* Whole pixels whose centres lie in the grown box, cut to the image. */
+    const double x0 = fmax(0, ceil(box[0] - grow)), y0 = fmax(0, ceil(box[1] - grow));
+    const double x1 = fmin((double)width - 1, floor(box[2] + grow));
+    const double y1 = fmin((double)height - 1, floor(box[3] + grow));
+    if (x1 < x0 || y1 < y0)
+        return PF_ERR_ARG;
+    /* The level it was found on: the one for objects of train_size / level_scale pixels. */
+    const double shorter = (double)(width < height ? width : height);
+    const double size = d->train_size / (previous->level_scale * shorter);
+    if (!(size > 0) || size > 100)
+        return PF_ERR_ARG;
+    options->roi_x = (size_t)x0;
+    options->roi_y = (size_t)y0;
+    options->roi_width = (size_t)(x1 - x0) + 1;
+    options->roi_height = (size_t)(y1 - y0) + 1;
+    options->min_size = options->max_size = size;
+    /* A window holds the object and little else; the search grows with about K^4. Measured
+     * on 70 tracked synthetic frames: K 12 + 10 found as many again as K 18 + 20 in a fifth of
+     * the time. */
+    if (options->max_candidates > TRACK_CANDIDATES)
+        options->max_candidates = TRACK_CANDIDATES;
+    if (options->extra_candidates > TRACK_EXTRA)
+        options->extra_candidates = TRACK_EXTRA;
+    return PF_OK;
+}
+
 enum pf_status pf_detect(const pf_detector *d, const pf_image_view *view,
                          const pf_detect_options *options, pf_detections **out)
 {
@@ -1369,12 +1449,16 @@ enum pf_status pf_detect(const pf_detector *d, const pf_image_view *view,
     enum pf_status st = options_or_defaults(&options, &defaults);
     if (st != PF_OK)
         return st;
+    pf_image_view window;
+    st = window_of(view, options, &window);
+    if (st != PF_OK)
+        return st;
     const double t_start = pf__now_ms();
     pf_detections *res = calloc(1, sizeof *res);
     if (!res)
         return PF_ERR_NOMEM;
     pf_image *gray = NULL;
-    st = pf_intensity(view, &gray);
+    st = pf_intensity(&window, &gray);
     res->timing.intensity_ms = pf__now_ms() - t_start;
     if (st != PF_OK) {
         free(res);
@@ -1383,7 +1467,8 @@ enum pf_status pf_detect(const pf_detector *d, const pf_image_view *view,
     /* The caller's threshold, else the bundle's, else (NAN) the search's default. */
     const double threshold = isnan(options->threshold) ? d->threshold : options->threshold;
     const size_t patch = (size_t)d->feature_params.patch_size;
-    const double shorter = (double)(gray->width < gray->height ? gray->width : gray->height);
+    /* Sizes are the whole image's, whatever the window. */
+    const double shorter = (double)(view->width < view->height ? view->width : view->height);
 
     /* The levels, from the largest objects (smallest scale) to the smallest. */
     level_job *jobs = NULL;
@@ -1444,12 +1529,16 @@ enum pf_status pf_detect(const pf_detector *d, const pf_image_view *view,
         res->timing.candidates_ms += job->timing.candidates_ms;
         res->timing.search_ms += job->timing.search_ms;
         if (st == PF_OK) {
-            if (job->n_cand > 0)
-                memcpy(res->candidates + res->n_candidates, job->cand, job->n_cand * sizeof *job->cand);
-            res->n_candidates += job->n_cand;
-            if (job->n_objects > 0)
-                memcpy(objects + n_objects, job->objects, job->n_objects * sizeof *job->objects);
-            n_objects += job->n_objects;
+            for (size_t c = 0; c < job->n_cand; c++) {
+                pf_candidate *to = &res->candidates[res->n_candidates++];
+                *to = job->cand[c];
+                to->x += (double)options->roi_x;
+                to->y += (double)options->roi_y;
+            }
+            for (size_t k = 0; k < job->n_objects; k++) {
+                objects[n_objects] = job->objects[k];
+                shift_object(&objects[n_objects++], (double)options->roi_x, (double)options->roi_y);
+            }
             if (options->keep_heatmap && job->heat && (job->best > best_score || best_score == -INFINITY)) {
                 if (job->best > best_score)
                     best_score = job->best;
@@ -1457,6 +1546,8 @@ enum pf_status pf_detect(const pf_detector *d, const pf_image_view *view,
                 res->heatmap = job->heat;
                 res->heatmap_scale = job->scale;
                 res->heatmap_step = options->step;
+                res->heatmap_x0 = options->roi_x;
+                res->heatmap_y0 = options->roi_y;
                 job->heat = NULL;
             }
         }

@@ -615,6 +615,216 @@ static void test_level_candidates(void **state)
     pf_detector_free(d);
 }
 
+/* ---- windows and tracking --------------------------------------------------------------- */
+
+/* A window is looked at as if it were the image, with the whole image's sizes: the same
+ * candidates and objects as the window's pixels copied out (sizes rescaled to its shorter
+ * side), moved by its origin; the whole image as a window changes nothing; windows beyond
+ * the image are refused. */
+static void test_detect_window(void **state)
+{
+    (void)state;
+    pf_detector *d = load_default();
+    pf_image_view v;
+    uint8_t *px = rendered_scene(800004, 320, 240, &v);
+    const size_t x0 = 37, y0 = 21, w = 201, h = 163;
+    pf_detect_options o;
+    pf_detect_options_default(&o);
+    o.min_size = 0.25;
+    o.max_size = 0.4;
+    o.keep_heatmap = 1;
+    pf_detections *whole, *same;
+    assert_int_equal(pf_detect(d, &v, &o, &whole), PF_OK);
+    pf_detect_options all = o;
+    all.roi_width = 320;
+    all.roi_height = 240;
+    assert_int_equal(pf_detect(d, &v, &all, &same), PF_OK);
+    assert_int_equal(same->n_objects, whole->n_objects);
+    assert_int_equal(same->n_candidates, whole->n_candidates);
+    for (size_t k = 0; k < whole->n_candidates; k++)
+        assert_true(same->candidates[k].x == whole->candidates[k].x &&
+                    same->candidates[k].confidence == whole->candidates[k].confidence);
+    pf_detections_free(same);
+    pf_detections_free(whole);
+
+    pf_detect_options in = o;
+    in.roi_x = x0;
+    in.roi_y = y0;
+    in.roi_width = w;
+    in.roi_height = h;
+    uint8_t *cut = malloc(w * h * 3);
+    assert_non_null(cut);
+    for (size_t y = 0; y < h; y++)
+        memcpy(cut + y * w * 3, px + ((y0 + y) * 320 + x0) * 3, w * 3);
+    pf_image_view cv = {cut, w, h, w * 3, PF_RGB8};
+    pf_detect_options alone = o;
+    alone.min_size = o.min_size * 240 / (double)h;
+    alone.max_size = o.max_size * 240 / (double)h;
+    pf_detections *rw, *rc;
+    assert_int_equal(pf_detect(d, &v, &in, &rw), PF_OK);
+    assert_int_equal(pf_detect(d, &cv, &alone, &rc), PF_OK);
+    assert_int_equal(rw->n_levels, rc->n_levels);
+    assert_true(rw->n_levels == 2);
+    assert_int_equal(rw->n_candidates, rc->n_candidates);
+    assert_true(rw->n_candidates > 0);
+    for (size_t k = 0; k < rw->n_candidates; k++) {
+        assert_true(fabs(rw->candidates[k].x - (rc->candidates[k].x + (double)x0)) < 1e-9);
+        assert_true(fabs(rw->candidates[k].y - (rc->candidates[k].y + (double)y0)) < 1e-9);
+        assert_true(rw->candidates[k].confidence == rc->candidates[k].confidence);
+    }
+    assert_int_equal(rw->n_objects, rc->n_objects);
+    for (size_t i = 0; i < rw->n_objects; i++) {
+        const pf_object *a = &rw->objects[i], *b = &rc->objects[i];
+        assert_true(a->score == b->score);
+        for (size_t j = 0; j < a->n_points; j++)
+            assert_true(fabs(a->points[j][0] - b->points[j][0] - (double)x0) < 1e-9 &&
+                        fabs(a->points[j][1] - b->points[j][1] - (double)y0) < 1e-9);
+        /* The map puts the model's points where the object's points are, in the image. */
+        assert_true(fabs(a->map[0][3] - b->map[0][3] - (double)x0) < 1e-9);
+        assert_true(fabs(a->map[1][3] - b->map[1][3] - (double)y0) < 1e-9);
+    }
+    assert_non_null(rw->heatmap);
+    assert_int_equal(rw->heatmap_x0, x0);
+    assert_int_equal(rw->heatmap_y0, y0);
+    assert_int_equal(rc->heatmap_x0, 0);
+    pf_detections_free(rw);
+    pf_detections_free(rc);
+
+    /* Beyond the image, or half-given: refused, nothing returned. */
+    const size_t bad[][4] = {{0, 0, 321, 240}, {0, 0, 320, 241}, {320, 0, 1, 1}, {0, 240, 1, 1},
+                             {100, 0, 221, 10}, {0, 0, 0, 10}, {0, 0, 10, 0}, {SIZE_MAX, 0, 2, 2},
+                             {1, 1, SIZE_MAX, 2}};
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        pf_detect_options b = o;
+        b.roi_x = bad[i][0];
+        b.roi_y = bad[i][1];
+        b.roi_width = bad[i][2];
+        b.roi_height = bad[i][3];
+        pf_detections *r = (pf_detections *)(void *)&b;
+        assert_int_equal(pf_detect(d, &v, &b, &r), PF_ERR_ARG);
+        assert_null(r);
+    }
+    free(cut);
+    free(px);
+    pf_detector_free(d);
+}
+
+/* A video: a 320 x 240 frame panning over a larger rendered scene, 4 px right and 3 down a
+ * frame. The first frame's cube, found by pf_detect, is followed frame after frame through
+ * pf_detect_options_track() alone - one level, a window around the last object - with its
+ * corners where the scene's truth has moved them. */
+static void test_tracking(void **state)
+{
+    (void)state;
+    pf_detector *d = load_default();
+    enum { W = 400, H = 300, FRAMES = 12, DX = 4, DY = 3 };
+    pf_synth_params sp;
+    pf_synth_params_default(&sp);
+    sp.width = W;
+    sp.height = H;
+    sp.max_cubes = 1;
+    sp.p_empty = 0;
+    sp.p_cut = 0;
+    sp.p_impossible = 0;
+    uint8_t *px = malloc(W * H * 3);
+    assert_non_null(px);
+    pf_synth_truth truth;
+    /* The first seed whose first frame pf_detect finds the cube in. */
+    pf_detections *last = NULL;
+    uint64_t seed = 810000;
+    for (; seed < 810040 && !last; seed++) {
+        assert_int_equal(pf_synth_render(&sp, seed, PF_RGB8, px, W * 3, &truth), PF_OK);
+        pf_image_view f = {px, 320, 240, W * 3, PF_RGB8};
+        assert_int_equal(pf_detect(d, &f, NULL, &last), PF_OK);
+        if (last->n_objects == 0 || corner_error(&last->objects[0], &truth.objects[0]) > 0.1 * truth.objects[0].size) {
+            pf_detections_free(last);
+            last = NULL;
+        }
+    }
+    assert_non_null(last);
+    int followed = 0;
+    double error = 0, track_ms = 0, full_ms = last->timing.total_ms;
+    for (int t = 1; t < FRAMES && last->n_objects > 0; t++) {
+        const size_t ox = (size_t)(t * DX), oy = (size_t)(t * DY);
+        pf_image_view f = {px + (oy * W + ox) * 3, 320, 240, W * 3, PF_RGB8};
+        pf_detect_options o;
+        pf_detect_options_default(&o);
+        assert_int_equal(pf_detect_options_track(d, &last->objects[0], 320, 240, 0.5, &o), PF_OK);
+        /* The window holds the last object, on its level, with fewer candidates. */
+        assert_true(o.roi_width > 0 && o.roi_x + o.roi_width <= 320 && o.roi_y + o.roi_height <= 240);
+        assert_true(o.min_size == o.max_size && o.max_candidates <= 12 && o.extra_candidates <= 10);
+        for (size_t j = 0; j < 7; j++) {
+            double x = last->objects[0].points[j][0], y = last->objects[0].points[j][1];
+            if (x >= 0 && x <= 319 && y >= 0 && y <= 239)
+                assert_true(x >= (double)o.roi_x && x <= (double)(o.roi_x + o.roi_width - 1) &&
+                            y >= (double)o.roi_y && y <= (double)(o.roi_y + o.roi_height - 1));
+        }
+        pf_detections *r;
+        assert_int_equal(pf_detect(d, &f, &o, &r), PF_OK);
+        assert_int_equal(r->n_levels, 1);
+        track_ms += r->timing.total_ms;
+        check_objects(r, 320, 240);
+        pf_synth_object moved = truth.objects[0];
+        for (int j = 0; j < 7; j++) {
+            moved.corners[j][0] -= (double)ox;
+            moved.corners[j][1] -= (double)oy;
+        }
+        if (r->n_objects > 0) {
+            assert_true(fabs(r->objects[0].level_scale / last->objects[0].level_scale - 1) < 0.02);
+            double e = corner_error(&r->objects[0], &moved);
+            if (e < 0.1 * truth.objects[0].size) {
+                followed++;
+                error += e;
+            }
+        }
+        pf_detections_free(last);
+        last = r;
+    }
+    print_message("tracked seed %llu: %d of %d frames followed, mean corner error %.2f px; "
+                  "%.1f ms a frame against %.1f for the first's full detection\n",
+                  (unsigned long long)(seed - 1), followed, FRAMES - 1, followed ? error / followed : 0,
+                  track_ms / (FRAMES - 1), full_ms);
+    assert_int_equal(followed, FRAMES - 1);
+    pf_detections_free(last);
+
+    /* Bad arguments. */
+    pf_detect_options o;
+    pf_detect_options_default(&o);
+    pf_object ob;
+    memset(&ob, 0, sizeof ob);
+    ob.n_points = 7;
+    ob.level_scale = 1;
+    for (int j = 0; j < 7; j++) {
+        ob.points[j][0] = 100 + 10 * j;
+        ob.points[j][1] = 80 + 5 * j;
+    }
+    assert_int_equal(pf_detect_options_track(d, &ob, 320, 240, 0.5, &o), PF_OK);
+    assert_int_equal(o.roi_x, 100 - 30);
+    assert_int_equal(o.roi_width, 60 + 2 * 30 + 1);
+    assert_int_equal(pf_detect_options_track(NULL, &ob, 320, 240, 0.5, &o), PF_ERR_NULL);
+    assert_int_equal(pf_detect_options_track(d, NULL, 320, 240, 0.5, &o), PF_ERR_NULL);
+    assert_int_equal(pf_detect_options_track(d, &ob, 320, 240, 0.5, NULL), PF_ERR_NULL);
+    assert_int_equal(pf_detect_options_track(d, &ob, 0, 240, 0.5, &o), PF_ERR_SIZE);
+    assert_int_equal(pf_detect_options_track(d, &ob, 320, 1u << 20, 0.5, &o), PF_ERR_SIZE);
+    assert_int_equal(pf_detect_options_track(d, &ob, 320, 240, NAN, &o), PF_ERR_ARG);
+    assert_int_equal(pf_detect_options_track(d, &ob, 320, 240, -1, &o), PF_ERR_ARG);
+    pf_object bad = ob;
+    bad.level_scale = 0;
+    assert_int_equal(pf_detect_options_track(d, &bad, 320, 240, 0.5, &o), PF_ERR_ARG);
+    bad = ob;
+    bad.points[3][1] = NAN;
+    assert_int_equal(pf_detect_options_track(d, &bad, 320, 240, 0.5, &o), PF_ERR_ARG);
+    bad = ob;
+    bad.n_points = 0;
+    assert_int_equal(pf_detect_options_track(d, &bad, 320, 240, 0.5, &o), PF_ERR_ARG);
+    bad = ob;
+    for (int j = 0; j < 7; j++)
+        bad.points[j][0] += 1000; /* wholly right of the frame */
+    assert_int_equal(pf_detect_options_track(d, &bad, 320, 240, 0.5, &o), PF_ERR_ARG);
+    free(px);
+    pf_detector_free(d);
+}
+
 /* ---- the re-ranker ---------------------------------------------------------------------- */
 
 /* A detector from a description, with the status wanted; NULL when it is not PF_OK (and then
@@ -1079,6 +1289,8 @@ int main(void)
         cmocka_unit_test(test_q16_detector),
         cmocka_unit_test(test_pyramid_levels),
         cmocka_unit_test(test_level_candidates),
+        cmocka_unit_test(test_detect_window),
+        cmocka_unit_test(test_tracking),
         cmocka_unit_test(test_reranker),
         cmocka_unit_test(test_part_types),
         cmocka_unit_test(test_detect_bad_input),

@@ -18,6 +18,20 @@ static int compare_double(const void *a, const void *b)
     return (x > y) - (x < y);
 }
 
+/* The tracking window's margin, the demo page's. */
+#define TRACK_MARGIN 0.5
+
+/* Whether two detections are one object: every point within 2 px. */
+static int same_object(const pf_object *a, const pf_object *b)
+{
+    if (a->n_points != b->n_points)
+        return 0;
+    for (size_t j = 0; j < a->n_points; j++)
+        if (hypot(a->points[j][0] - b->points[j][0], a->points[j][1] - b->points[j][1]) > 2)
+            return 0;
+    return 1;
+}
+
 /* A 640x480 scene from pf_synth as RGB bytes. */
 static uint8_t *scene(uint64_t seed, pf_synth_truth *truth)
 {
@@ -105,6 +119,11 @@ int main(void)
     enum { N_DET = 9 };
     double times[N_DET], times2[N_DET], untyped[N_DET], untyped12[N_DET], stage[5] = {0};
     double search_untyped = 0, qvga[N_DET], qvga_search = 0, qvga_levels = 0;
+    /* Tracking at 320x240 (a video's next frame, here the same one): the best object looked
+     * for again on its level, in the window pf_detect_options_track() gives; the frames'
+     * full detections beside, the same scenes. */
+    double track[N_DET], track_full[N_DET], track_search = 0, track_pixels = 0;
+    size_t n_track = 0, track_again = 0;
     pf_detect_options two, plain, plain12;
     pf_detect_options_default(&two);
     two.threads = 2;
@@ -155,6 +174,22 @@ int main(void)
         qvga[s] = bench_now_ms() - t0;
         qvga_search += r->timing.search_ms;
         qvga_levels += (double)r->n_levels;
+        if (r->n_objects > 0) {
+            pf_detect_options to;
+            pf_detect_options_default(&to);
+            pf_detections *again;
+            if (pf_detect_options_track(det, &r->objects[0], 320, 240, TRACK_MARGIN, &to) != PF_OK)
+                return 1;
+            t0 = bench_now_ms();
+            if (pf_detect(det, &q, &to, &again) != PF_OK)
+                return 1;
+            track[n_track] = bench_now_ms() - t0;
+            track_full[n_track++] = qvga[s];
+            track_search += again->timing.search_ms;
+            track_pixels += (double)(to.roi_width * to.roi_height) / (320.0 * 240.0);
+            track_again += again->n_objects > 0 && same_object(&again->objects[0], &r->objects[0]);
+            pf_detections_free(again);
+        }
         pf_detections_free(r);
         pf_image_free(small);
         pf_image_free(gray);
@@ -183,6 +218,16 @@ int main(void)
     bench_print("detect.qvga_ms", qvga[N_DET / 2]);
     bench_print("detect.qvga_search_ms", qvga_search / N_DET);
     bench_print("detect.qvga_levels", qvga_levels / N_DET);
+    if (n_track > 0) {
+        qsort(track, n_track, sizeof track[0], compare_double);
+        qsort(track_full, n_track, sizeof track_full[0], compare_double);
+        bench_print("detect.track_scenes", (double)n_track);
+        bench_print("detect.qvga_track_ms", track[n_track / 2]);
+        bench_print("detect.qvga_track_search_ms", track_search / (double)n_track);
+        bench_print("detect.track_window_pixels", track_pixels / (double)n_track);
+        bench_print("detect.track_speedup", track_full[n_track / 2] / track[n_track / 2]);
+        bench_print("detect.track_found_again", (double)track_again / (double)n_track);
+    }
     pf_features_free(bank);
     pf_detector_free(det);
     return 0;
