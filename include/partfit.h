@@ -1175,12 +1175,13 @@ typedef struct pf_detect_options {
     double max_search_fits;     /* > 0: each level's search may evaluate at most this many fits,
                                    else pf_detect returns PF_ERR_LIMIT (the search's max_fits);
                                    for bundles one does not trust. Default 0: no limit */
-    size_t roi_x, roi_y, roi_width, roi_height; /* a window of the image, in pixels: only its
-                                   pixels are looked at, as if it were the image (its edges are
-                                   the image's for the patches too), but the sizes stay
-                                   fractions of the whole image's shorter side and points come
-                                   back in the image's pixels. Both sizes 0 (the default): the
-                                   whole image; a window beyond the image is PF_ERR_ARG.
+    size_t roi_x, roi_y, roi_width, roi_height; /* a window of the image, in pixels: candidates
+                                   are taken only within it, and each level's heatmap is
+                                   computed only there and half a patch around (whose pixels
+                                   its patches see): the same margins as the whole image's
+                                   levels have there, for a fraction of the cost. Sizes stay
+                                   the whole image's. Both sizes 0 (the default): the whole
+                                   image; a window beyond the image is PF_ERR_ARG.
                                    pf_detect_options_track() sets it for a video's next frame */
 } pf_detect_options;
 
@@ -1200,7 +1201,9 @@ typedef struct pf_object {
     unsigned char observed[PF_MAX_PARTS];
     size_t map_cols;            /* 3 for a 2D model (a 2x3 affine map), 4 for 3D (2x4 camera) */
     double map[2][4];           /* image point = map . [model point; 1], in image pixels */
-    double level_scale;         /* the pyramid level it was found on (level = image x scale) */
+    double level_scale;         /* the pyramid level it was found on (level = image x scale), */
+    double level_size;          /* made for objects of this size, image pixels (what
+                                   pf_detect_options_track() needs to find that level again) */
     double rigidity;            /* 3D cube models: the fitted camera's rigidity (min_rigidity);
                                    NAN for other models */
 } pf_object;
@@ -1216,10 +1219,10 @@ typedef struct pf_detections {
     pf_candidate *candidates;   /* every level's, in image pixels */
     pf_image *heatmap;          /* with keep_heatmap: a level's heatmap, else NULL */
     double heatmap_scale;       /* its level's scale s (level = image x s), and */
-    size_t heatmap_step;        /* its step k: heatmap pixel (i, j) holds the margin at image
-                                   pixel ((k i + .5) / s - .5 + x0, (k j + .5) / s - .5 + y0),
-                                   where */
-    size_t heatmap_x0, heatmap_y0; /* is the window's origin (roi_x, roi_y; 0 for the image) */
+    size_t heatmap_step;        /* its step k, and its first cell's place in the whole level's
+                                   heatmap (0, 0 but with a window, which gets its cells only): */
+    size_t heatmap_x0, heatmap_y0; /* pixel (i, j) holds the margin at image pixel
+                                   ((k (i + x0) + .5) / s - .5, (k (j + y0) + .5) / s - .5) */
     size_t n_levels;
     pf_detect_timing timing;
 } pf_detections;
@@ -1236,12 +1239,15 @@ PF_API void pf_detections_free(pf_detections *detections);
  * found on. options (the caller's, e.g. its defaults) get a window (roi_*) around the object's
  * points, grown on each side by margin (0 to 10; 0.5 suits a hand-held object at 10 frames a
  * second) times the larger side of their box and cut to the image, and min_size = max_size =
- * that level's; everything else stays. One level of a window costs a fraction of the whole
+ * that level's, at most 12 candidates that may seed an object and 10 more (the window holds
+ * little but the object; the search grows with about K^4); everything else stays. One level of a window costs a fraction of the whole
  * pyramid (make bench: detect.track_speedup). What comes back is a detection of its own,
  * not an update of the last: the caller decides when to look at the whole frame again - when
- * the object is lost, and now and then for new ones. PF_ERR_ARG when the object lies wholly
- * outside the frame or is not one pf_detect could give (its level_scale not positive, a point
- * not finite).
+ * the object is lost, and now and then for new ones. Within the window the level's margins
+ * are those of the whole frame's same level, so on an unchanged frame the object comes back
+ * unless stronger peaks nearby crowd its corners out of the fewer candidates. PF_ERR_ARG when
+ * the object lies wholly outside the frame or is not one pf_detect could give (its level_size
+ * not positive, a point not finite).
  */
 PF_API enum pf_status pf_detect_options_track(const pf_detector *detector,
                                               const pf_object *previous, size_t width,

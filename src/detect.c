@@ -944,9 +944,10 @@ static void refine_detection(const pf_image *gx, const pf_image *gy, double radi
         }
 }
 
-/* A search detection on a level, as an object in image pixels. */
-static void to_object(const pf_detection *det, const pf_shape *shape, double scale,
-                      double rigid, pf_object *o)
+/* A search detection on a level (or its part from level pixel ox, oy on), as an object in
+ * image pixels. */
+static void to_object(const pf_detection *det, const pf_shape *shape, double scale, double ox,
+                      double oy, double rigid, pf_object *o)
 {
     pf_shape_desc desc;
     pf_shape_describe(shape, &desc);
@@ -961,14 +962,14 @@ static void to_object(const pf_detection *det, const pf_shape *shape, double sca
     /* Level pixel u maps to image pixel (u + 0.5) / scale - 0.5: an affine map too. */
     for (size_t j = 0; j < desc.n_points; j++) {
         o->observed[j] = det->candidate[j] >= 0;
-        o->points[j][0] = (det->points[j][0] + 0.5) / scale - 0.5;
-        o->points[j][1] = (det->points[j][1] + 0.5) / scale - 0.5;
+        o->points[j][0] = (det->points[j][0] + ox + 0.5) / scale - 0.5;
+        o->points[j][1] = (det->points[j][1] + oy + 0.5) / scale - 0.5;
     }
     o->map_cols = desc.dim + 1;
     for (int r = 0; r < 2; r++) {
         for (size_t c = 0; c < desc.dim; c++)
             o->map[r][c] = det->fit.affine.map[r][c] / scale;
-        o->map[r][desc.dim] = (det->fit.affine.map[r][desc.dim] + 0.5) / scale - 0.5;
+        o->map[r][desc.dim] = (det->fit.affine.map[r][desc.dim] + (r ? oy : ox) + 0.5) / scale - 0.5;
     }
 }
 
@@ -984,6 +985,11 @@ typedef struct level_inputs {
 typedef struct level_job {
     size_t w, h;        /* the level's size, and */
     double scale;       /* its exact ratio to the image */
+    double size;        /* the objects it is for, image pixels */
+    size_t cx, cy, cw, ch; /* the part of it computed (all of it without a window) */
+    size_t cells[4];    /* with a window: the heatmap cells of the part within it (x0, y0, x1,
+                           y1, the ends excluded); else 0, 0, SIZE_MAX, SIZE_MAX */
+    size_t heat_x0, heat_y0; /* where the kept heatmap starts in the level's, cells */
     enum pf_status st;
     int done;           /* the level was processed (its heatmap computed) */
     pf_image *heat;
@@ -1077,9 +1083,10 @@ static enum pf_status classify_types(const pf_detector *d, const pf_feature_map 
 
 /* The heatmap and candidates of one level (see the header); options already checked. */
 static enum pf_status level_candidates(const pf_detector *d, const pf_image *level,
-                                       const pf_detect_options *options, size_t n,
-                                       pf_candidate *out, size_t *n_out, pf_image **heatmap,
-                                       pf_heatmap_stats *stats, pf_feature_map **map_out)
+                                       const pf_detect_options *options, const size_t cells[4],
+                                       size_t n, pf_candidate *out, size_t *n_out,
+                                       pf_image **heatmap, pf_heatmap_stats *stats,
+                                       pf_feature_map **map_out)
 {
     pf_heatmap_params hp;
     pf_heatmap_params_default(&hp);
@@ -1106,7 +1113,9 @@ static enum pf_status level_candidates(const pf_detector *d, const pf_image *lev
          * peaks lie within a pixel or two of the frame), and a corner right on the edge is
          * rare (cut cubes lose it). */
         cp.border = (BORDER + options->step - 1) / options->step;
-        st = pf_heatmap_candidates(heat, &cp, out, n, n_out);
+        /* A window's candidates only within it. */
+        const size_t all[4] = {0, 0, SIZE_MAX, SIZE_MAX};
+        st = pf__heatmap_candidates_in(heat, &cp, cells ? cells : all, out, n, n_out);
     }
     if (st == PF_OK && typed) {
         double t0 = pf__now_ms();
@@ -1141,7 +1150,7 @@ enum pf_status pf_detector_level_candidates(const pf_detector *d, const pf_image
     if (st != PF_OK)
         return st;
     pf_heatmap_stats hs;
-    return level_candidates(d, level, options, n, out, n_out, heatmap, &hs, NULL);
+    return level_candidates(d, level, options, NULL, n, out, n_out, heatmap, &hs, NULL);
 }
 
 typedef struct ranked {
@@ -1192,6 +1201,26 @@ static enum pf_status rerank(const pf_detector *d, const pf_image *level,
     return st;
 }
 
+/* A window's heatmap, cut to its cells (the part's margin is there only for the patches). */
+static enum pf_status keep_window_cells(level_job *job)
+{
+    const pf_image *h = job->heat;
+    size_t x1 = job->cells[2] < h->width ? job->cells[2] : h->width;
+    size_t y1 = job->cells[3] < h->height ? job->cells[3] : h->height;
+    pf_image *cut = NULL;
+    enum pf_status st = x1 > job->cells[0] && y1 > job->cells[1]
+                            ? pf_image_new(x1 - job->cells[0], y1 - job->cells[1], &cut)
+                            : PF_OK;
+    if (st != PF_OK)
+        return st;
+    for (size_t y = 0; cut && y < cut->height; y++)
+        memcpy(cut->data + y * cut->stride, h->data + (job->cells[1] + y) * h->stride + job->cells[0],
+               cut->width * sizeof *cut->data);
+    pf_image_free(job->heat);
+    job->heat = cut;
+    return PF_OK;
+}
+
 static void run_level(const level_inputs *in, level_job *job)
 {
     const pf_detector *d = in->d;
@@ -1210,15 +1239,17 @@ static void run_level(const level_inputs *in, level_job *job)
     pf_detection *dets = malloc(options->max_objects * sizeof *dets);
     job->cand = malloc(n_pool * sizeof *job->cand);
     enum pf_status st = dets && job->cand ? PF_OK : PF_ERR_NOMEM;
-    if (st == PF_OK && (job->w != gray->width || job->h != gray->height))
-        st = pf_image_resize(gray, job->w, job->h, &level);
+    /* The level, or the part of it a window needs: the same pixels either way. */
+    const int part = job->cw != job->w || job->ch != job->h;
+    if (st == PF_OK && (part || job->w != gray->width || job->h != gray->height))
+        st = pf__image_resize_part(gray, job->w, job->h, job->cx, job->cy, job->cw, job->ch, &level);
     const pf_image *img = level ? level : gray;
     double t1 = pf__now_ms();
     size_t n_cand = 0;
     if (st == PF_OK) {
         pf_heatmap_stats hs;
-        st = level_candidates(d, img, options, n_pool, job->cand, &n_cand, &job->heat, &hs,
-                              d->reranker ? &level_map : NULL);
+        st = level_candidates(d, img, options, part ? job->cells : NULL, n_pool, job->cand,
+                              &n_cand, &job->heat, &hs, d->reranker ? &level_map : NULL);
         job->timing.features_ms += hs.features_ms;
         job->timing.svm_ms += hs.svm_ms + hs.prefilter_ms;
         job->timing.candidates_ms += pf__now_ms() - t1 - hs.features_ms - hs.svm_ms - hs.prefilter_ms;
@@ -1290,18 +1321,22 @@ static void run_level(const level_inputs *in, level_job *job)
                 job->best = fmax(job->best, dets[k].objective);
             if (options->refine_radius > 0)
                 refine_detection(gx, gy, options->refine_radius, d->shapes[s], &dets[k]);
-            to_object(&dets[k], d->shapes[s], scale, rigid, &job->objects[job->n_objects++]);
+            pf_object *o = &job->objects[job->n_objects++];
+            to_object(&dets[k], d->shapes[s], scale, (double)job->cx, (double)job->cy, rigid, o);
+            o->level_size = job->size;
         }
     }
     /* The caller gets every level's candidates, in image pixels. */
     for (size_t i = 0; i < n_cand; i++) {
-        job->cand[i].x = (job->cand[i].x + 0.5) / scale - 0.5;
-        job->cand[i].y = (job->cand[i].y + 0.5) / scale - 0.5;
+        job->cand[i].x = (job->cand[i].x + (double)job->cx + 0.5) / scale - 0.5;
+        job->cand[i].y = (job->cand[i].y + (double)job->cy + 0.5) / scale - 0.5;
     }
     job->n_cand = st == PF_OK ? n_cand : 0;
     if (!options->keep_heatmap) { /* not kept to the merge: the levels' memory stays one's */
         pf_image_free(job->heat);
         job->heat = NULL;
+    } else if (st == PF_OK && part) {
+        st = keep_window_cells(job);
     }
     pf_image_free(gx);
     pf_image_free(gy);
@@ -1361,36 +1396,41 @@ static void run_levels(const level_inputs *in, level_job *jobs, size_t n, size_t
 #endif
 }
 
-/* The part of the view the options' window covers (the whole view without one). */
-static enum pf_status window_of(const pf_image_view *view, const pf_detect_options *o,
-                                pf_image_view *window)
+/* The options' window lies within the view (or there is none). */
+static enum pf_status check_window(const pf_image_view *view, const pf_detect_options *o)
 {
-    enum pf_status st = pf_image_view_check(view);
-    if (st != PF_OK)
-        return st;
-    *window = *view;
     if (o->roi_width == 0 && o->roi_height == 0)
         return PF_OK;
     if (o->roi_width == 0 || o->roi_height == 0 || o->roi_x >= view->width ||
         o->roi_y >= view->height || o->roi_width > view->width - o->roi_x ||
         o->roi_height > view->height - o->roi_y)
         return PF_ERR_ARG;
-    window->data = (const unsigned char *)view->data + o->roi_y * view->stride +
-                   o->roi_x * pf_pixel_size(view->format);
-    window->width = o->roi_width;
-    window->height = o->roi_height;
     return PF_OK;
 }
 
-/* An object found in a window, moved to the image's pixels. */
-static void shift_object(pf_object *o, double dx, double dy)
+/* One axis of a window on a level of n pixels, its ratio to the image s: the window's first
+ * and last level pixels (false when it holds none), and the part computed: those and `reach`
+ * more each side, from a multiple of the heatmap's step so that the part's cells are the
+ * level's; cells[0..1] the window's cells in the part, the end excluded. */
+static int window_axis(size_t from, size_t count, double s, size_t n, size_t reach, size_t step,
+                       size_t *part0, size_t *part_n, size_t cells[2])
 {
-    for (size_t j = 0; j < o->n_points; j++) {
-        o->points[j][0] += dx;
-        o->points[j][1] += dy;
-    }
-    o->map[0][o->map_cols - 1] += dx;
-    o->map[1][o->map_cols - 1] += dy;
+    double lo = ceil(((double)from + 0.5) * s - 0.5), hi = floor(((double)(from + count) - 0.5) * s - 0.5);
+    if (lo < 0)
+        lo = 0;
+    if (hi > (double)n - 1)
+        hi = (double)n - 1;
+    if (hi < lo)
+        return 0;
+    size_t u0 = (size_t)lo, u1 = (size_t)hi;
+    size_t p0 = u0 > reach ? u0 - reach : 0;
+    p0 -= p0 % step;
+    size_t p1 = u1 + 1 + reach < n ? u1 + 1 + reach : n;
+    *part0 = p0;
+    *part_n = p1 - p0;
+    cells[0] = (u0 - p0 + step - 1) / step;
+    cells[1] = (u1 - p0) / step + 1;
+    return 1;
 }
 
 enum pf_status pf_detect_options_track(const pf_detector *d, const pf_object *previous,
@@ -1402,8 +1442,8 @@ enum pf_status pf_detect_options_track(const pf_detector *d, const pf_object *pr
     if (width == 0 || height == 0 || width > PF_IMAGE_MAX_SIDE || height > PF_IMAGE_MAX_SIDE)
         return PF_ERR_SIZE;
     if (!(margin >= 0 && margin <= 10) || previous->n_points == 0 ||
-        previous->n_points > PF_MAX_PARTS || !(previous->level_scale > 0) ||
-        !isfinite(previous->level_scale))
+        previous->n_points > PF_MAX_PARTS || !(previous->level_size > 0) ||
+        !isfinite(previous->level_size))
         return PF_ERR_ARG;
     for (size_t j = 0; j < previous->n_points; j++)
         if (!(fabs(previous->points[j][0]) < 1e7 && fabs(previous->points[j][1]) < 1e7))
@@ -1417,9 +1457,9 @@ enum pf_status pf_detect_options_track(const pf_detector *d, const pf_object *pr
     const double y1 = fmin((double)height - 1, floor(box[3] + grow));
     if (x1 < x0 || y1 < y0)
         return PF_ERR_ARG;
-    /* The level it was found on: the one for objects of train_size / level_scale pixels. */
+    /* The level it was found on, the very same: sizes make levels (pf_detect). */
     const double shorter = (double)(width < height ? width : height);
-    const double size = d->train_size / (previous->level_scale * shorter);
+    const double size = previous->level_size / shorter;
     if (!(size > 0) || size > 100)
         return PF_ERR_ARG;
     options->roi_x = (size_t)x0;
@@ -1449,8 +1489,9 @@ enum pf_status pf_detect(const pf_detector *d, const pf_image_view *view,
     enum pf_status st = options_or_defaults(&options, &defaults);
     if (st != PF_OK)
         return st;
-    pf_image_view window;
-    st = window_of(view, options, &window);
+    st = pf_image_view_check(view);
+    if (st == PF_OK)
+        st = check_window(view, options);
     if (st != PF_OK)
         return st;
     const double t_start = pf__now_ms();
@@ -1458,7 +1499,7 @@ enum pf_status pf_detect(const pf_detector *d, const pf_image_view *view,
     if (!res)
         return PF_ERR_NOMEM;
     pf_image *gray = NULL;
-    st = pf_intensity(&window, &gray);
+    st = pf_intensity(view, &gray);
     res->timing.intensity_ms = pf__now_ms() - t_start;
     if (st != PF_OK) {
         free(res);
@@ -1467,8 +1508,10 @@ enum pf_status pf_detect(const pf_detector *d, const pf_image_view *view,
     /* The caller's threshold, else the bundle's, else (NAN) the search's default. */
     const double threshold = isnan(options->threshold) ? d->threshold : options->threshold;
     const size_t patch = (size_t)d->feature_params.patch_size;
-    /* Sizes are the whole image's, whatever the window. */
-    const double shorter = (double)(view->width < view->height ? view->width : view->height);
+    const double shorter = (double)(gray->width < gray->height ? gray->width : gray->height);
+    /* A window's patches see half a patch beyond it (and the gradient a pixel more). */
+    const size_t reach = patch / 2 + 2;
+    const int windowed = options->roi_width > 0;
 
     /* The levels, from the largest objects (smallest scale) to the smallest. */
     level_job *jobs = NULL;
@@ -1493,11 +1536,31 @@ enum pf_status pf_detect(const pf_detector *d, const pf_image_view *view,
             jobs = grown;
             cap_jobs = cap;
         }
-        level_job *job = &jobs[n_jobs++];
+        level_job *job = &jobs[n_jobs];
         memset(job, 0, sizeof *job);
         job->w = w;
         job->h = h;
         job->scale = (double)w / (double)gray->width; /* the exact ratio, x and y alike to rounding */
+        job->size = size;
+        job->cw = w;
+        job->ch = h;
+        job->cells[2] = job->cells[3] = SIZE_MAX;
+        if (windowed) {
+            size_t cx[2], cy[2];
+            if (!window_axis(options->roi_x, options->roi_width, job->scale, w, reach, options->step,
+                             &job->cx, &job->cw, cx) ||
+                !window_axis(options->roi_y, options->roi_height, (double)h / (double)gray->height, h,
+                             reach, options->step, &job->cy, &job->ch, cy) ||
+                job->cw < patch || job->ch < patch)
+                continue; /* the window holds too little of this level */
+            job->cells[0] = cx[0];
+            job->cells[1] = cy[0];
+            job->cells[2] = cx[1];
+            job->cells[3] = cy[1];
+            job->heat_x0 = job->cx / options->step + cx[0];
+            job->heat_y0 = job->cy / options->step + cy[0];
+        }
+        n_jobs++;
     }
     if (st == PF_OK)
         run_levels(&(level_inputs){d, options, gray, threshold}, jobs, n_jobs, options->threads);
@@ -1529,16 +1592,12 @@ enum pf_status pf_detect(const pf_detector *d, const pf_image_view *view,
         res->timing.candidates_ms += job->timing.candidates_ms;
         res->timing.search_ms += job->timing.search_ms;
         if (st == PF_OK) {
-            for (size_t c = 0; c < job->n_cand; c++) {
-                pf_candidate *to = &res->candidates[res->n_candidates++];
-                *to = job->cand[c];
-                to->x += (double)options->roi_x;
-                to->y += (double)options->roi_y;
-            }
-            for (size_t k = 0; k < job->n_objects; k++) {
-                objects[n_objects] = job->objects[k];
-                shift_object(&objects[n_objects++], (double)options->roi_x, (double)options->roi_y);
-            }
+            if (job->n_cand > 0)
+                memcpy(res->candidates + res->n_candidates, job->cand, job->n_cand * sizeof *job->cand);
+            res->n_candidates += job->n_cand;
+            if (job->n_objects > 0)
+                memcpy(objects + n_objects, job->objects, job->n_objects * sizeof *job->objects);
+            n_objects += job->n_objects;
             if (options->keep_heatmap && job->heat && (job->best > best_score || best_score == -INFINITY)) {
                 if (job->best > best_score)
                     best_score = job->best;
@@ -1546,8 +1605,8 @@ enum pf_status pf_detect(const pf_detector *d, const pf_image_view *view,
                 res->heatmap = job->heat;
                 res->heatmap_scale = job->scale;
                 res->heatmap_step = options->step;
-                res->heatmap_x0 = options->roi_x;
-                res->heatmap_y0 = options->roi_y;
+                res->heatmap_x0 = job->heat_x0;
+                res->heatmap_y0 = job->heat_y0;
                 job->heat = NULL;
             }
         }

@@ -268,6 +268,14 @@ static double parabola_offset(double a, double b, double c)
 enum pf_status pf_heatmap_candidates(const pf_image *heat, const pf_candidate_params *params,
                                      pf_candidate *out, size_t capacity, size_t *count)
 {
+    const size_t all[4] = {0, 0, SIZE_MAX, SIZE_MAX};
+    return pf__heatmap_candidates_in(heat, params, all, out, capacity, count);
+}
+
+enum pf_status pf__heatmap_candidates_in(const pf_image *heat, const pf_candidate_params *params,
+                                         const size_t cells[4], pf_candidate *out,
+                                         size_t capacity, size_t *count)
+{
     if (!heat || !heat->data || !params || !count || (!out && capacity > 0))
         return PF_ERR_NULL;
     if (heat->width == 0 || heat->height == 0 || heat->stride < heat->width)
@@ -284,8 +292,10 @@ enum pf_status pf_heatmap_candidates(const pf_image *heat, const pf_candidate_pa
     if (!peaks)
         return PF_ERR_NOMEM;
     const size_t b = params->border;
-    for (size_t y = b; y + b < h; y++)
-        for (size_t x = b; x + b < w; x++) {
+    const size_t x_end = cells[2] < w - (b < w ? b : w) ? cells[2] : w - (b < w ? b : w);
+    const size_t y_end = cells[3] < h - (b < h ? b : h) ? cells[3] : h - (b < h ? b : h);
+    for (size_t y = cells[1] > b ? cells[1] : b; y < y_end; y++)
+        for (size_t x = cells[0] > b ? cells[0] : b; x < x_end; x++) {
             float v = d[y * stride + x];
             if (!(v > params->threshold))
                 continue;

@@ -175,6 +175,12 @@ static enum pf_status make_spans(size_t src_n, size_t dst_n, pf__span **spans_ou
 
 enum pf_status pf_image_resize(const pf_image *src, size_t width, size_t height, pf_image **out)
 {
+    return pf__image_resize_part(src, width, height, 0, 0, width, height, out);
+}
+
+enum pf_status pf__image_resize_part(const pf_image *src, size_t width, size_t height, size_t x0,
+                                     size_t y0, size_t w, size_t h, pf_image **out)
+{
     if (!out)
         return PF_ERR_NULL;
     *out = NULL;
@@ -182,36 +188,46 @@ enum pf_status pf_image_resize(const pf_image *src, size_t width, size_t height,
         return PF_ERR_NULL;
     if (src->width == 0 || src->height == 0 || src->stride < src->width)
         return PF_ERR_SIZE;
+    if (width == 0 || height == 0 || width > PF_IMAGE_MAX_SIDE || height > PF_IMAGE_MAX_SIDE ||
+        w == 0 || h == 0 || x0 > width || w > width - x0 || y0 > height || h > height - y0)
+        return PF_ERR_SIZE;
     pf_image *dst = NULL, *tmp = NULL;
     pf__span *xs = NULL, *ys = NULL;
     float *xw = NULL, *yw = NULL;
-    enum pf_status status = pf_image_new(width, height, &dst);
-    if (status == PF_OK)
-        status = pf_image_new(width, src->height, &tmp);
-    if (status == PF_OK)
-        status = make_spans(src->width, width, &xs, &xw);
+    enum pf_status status = make_spans(src->width, width, &xs, &xw);
     if (status == PF_OK)
         status = make_spans(src->height, height, &ys, &yw);
+    /* The source rows the part's rows read, which the horizontal pass needs. */
+    size_t row0 = 0, rows = 0;
+    if (status == PF_OK) {
+        row0 = ys[y0].first;
+        rows = ys[y0 + h - 1].first + ys[y0 + h - 1].count - row0;
+        status = pf_image_new(w, h, &dst);
+    }
+    if (status == PF_OK)
+        status = pf_image_new(w, rows, &tmp);
     if (status != PF_OK)
         goto done;
-    for (size_t y = 0; y < src->height; y++) { /* horizontal pass into tmp */
-        const float *s = src->data + y * src->stride;
+    for (size_t y = 0; y < rows; y++) { /* horizontal pass into tmp */
+        const float *s = src->data + (row0 + y) * src->stride;
         float *d = tmp->data + y * tmp->stride;
-        for (size_t x = 0; x < width; x++) {
+        for (size_t x = 0; x < w; x++) {
+            const pf__span *span = &xs[x0 + x];
             float acc = 0;
-            const float *w = xw + xs[x].weights;
-            for (size_t t = 0; t < xs[x].count; t++)
-                acc += w[t] * s[xs[x].first + t];
+            const float *wt = xw + span->weights;
+            for (size_t t = 0; t < span->count; t++)
+                acc += wt[t] * s[span->first + t];
             d[x] = acc;
         }
     }
-    for (size_t y = 0; y < height; y++) { /* vertical pass into dst */
+    for (size_t y = 0; y < h; y++) { /* vertical pass into dst */
         float *d = dst->data + y * dst->stride;
-        const float *w = yw + ys[y].weights;
-        for (size_t t = 0; t < ys[y].count; t++) {
-            const float *s = tmp->data + (ys[y].first + t) * tmp->stride;
-            for (size_t x = 0; x < width; x++)
-                d[x] += w[t] * s[x];
+        const pf__span *span = &ys[y0 + y];
+        const float *wt = yw + span->weights;
+        for (size_t t = 0; t < span->count; t++) {
+            const float *s = tmp->data + (span->first - row0 + t) * tmp->stride;
+            for (size_t x = 0; x < w; x++)
+                d[x] += wt[t] * s[x];
         }
     }
 done:

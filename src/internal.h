@@ -38,6 +38,17 @@ enum pf_status pf__read_file(const char *path, size_t max_bytes, char **data, si
 /* Writes size bytes to path; PF_ERR_IO on any failure, and then no file is left. */
 enum pf_status pf__write_file(const char *path, const void *data, size_t size);
 
+/* Pixels [x0, x0 + w) x [y0, y0 + h) of src resized to width x height: the same values as
+ * pf_image_resize() gives there, for the cost of the part. */
+enum pf_status pf__image_resize_part(const pf_image *src, size_t width, size_t height, size_t x0,
+                                     size_t y0, size_t w, size_t h, pf_image **out);
+
+/* pf_heatmap_candidates() taking peaks only in cells [x0, x1) x [y0, y1) (cells[4]; their
+ * neighbours outside still count for what a peak is and where it lies). */
+enum pf_status pf__heatmap_candidates_in(const pf_image *heat, const pf_candidate_params *params,
+                                         const size_t cells[4], pf_candidate *out,
+                                         size_t capacity, size_t *count);
+
 /* Every pixel finite? (PF_GRAYF32 inputs and float images from the user.) */
 bool pf__image_finite(const pf_image *image);
 

@@ -617,78 +617,83 @@ static void test_level_candidates(void **state)
 
 /* ---- windows and tracking --------------------------------------------------------------- */
 
-/* A window is looked at as if it were the image, with the whole image's sizes: the same
- * candidates and objects as the window's pixels copied out (sizes rescaled to its shorter
- * side), moved by its origin; the whole image as a window changes nothing; windows beyond
- * the image are refused. */
+/* A window restricts where candidates are taken, not what the levels hold there: on one
+ * level, its heatmap is the whole image's cells within it, bit for bit, and its candidates
+ * the whole image's within it (but near its edges, where a peak outside no longer suppresses
+ * one inside); the whole image as a window changes nothing; windows beyond the image are
+ * refused. */
 static void test_detect_window(void **state)
 {
     (void)state;
     pf_detector *d = load_default();
     pf_image_view v;
     uint8_t *px = rendered_scene(800004, 320, 240, &v);
-    const size_t x0 = 37, y0 = 21, w = 201, h = 163;
     pf_detect_options o;
     pf_detect_options_default(&o);
-    o.min_size = 0.25;
-    o.max_size = 0.4;
+    o.min_size = o.max_size = 0.3; /* one level, enlarged 1.11 times */
     o.keep_heatmap = 1;
+    o.max_candidates = 2000;   /* every peak, */
+    o.extra_candidates = 0;
+    o.threshold = 1e9;         /* and no search */
     pf_detections *whole, *same;
     assert_int_equal(pf_detect(d, &v, &o, &whole), PF_OK);
     pf_detect_options all = o;
     all.roi_width = 320;
     all.roi_height = 240;
     assert_int_equal(pf_detect(d, &v, &all, &same), PF_OK);
-    assert_int_equal(same->n_objects, whole->n_objects);
     assert_int_equal(same->n_candidates, whole->n_candidates);
-    for (size_t k = 0; k < whole->n_candidates; k++)
-        assert_true(same->candidates[k].x == whole->candidates[k].x &&
-                    same->candidates[k].confidence == whole->candidates[k].confidence);
+    assert_memory_equal(same->candidates, whole->candidates, whole->n_candidates * sizeof *whole->candidates);
+    assert_int_equal(same->heatmap->width, whole->heatmap->width);
     pf_detections_free(same);
-    pf_detections_free(whole);
 
+    const size_t x0 = 37, y0 = 21, w = 201, h = 163;
     pf_detect_options in = o;
     in.roi_x = x0;
     in.roi_y = y0;
     in.roi_width = w;
     in.roi_height = h;
-    uint8_t *cut = malloc(w * h * 3);
-    assert_non_null(cut);
-    for (size_t y = 0; y < h; y++)
-        memcpy(cut + y * w * 3, px + ((y0 + y) * 320 + x0) * 3, w * 3);
-    pf_image_view cv = {cut, w, h, w * 3, PF_RGB8};
-    pf_detect_options alone = o;
-    alone.min_size = o.min_size * 240 / (double)h;
-    alone.max_size = o.max_size * 240 / (double)h;
-    pf_detections *rw, *rc;
+    pf_detections *rw;
     assert_int_equal(pf_detect(d, &v, &in, &rw), PF_OK);
-    assert_int_equal(pf_detect(d, &cv, &alone, &rc), PF_OK);
-    assert_int_equal(rw->n_levels, rc->n_levels);
-    assert_true(rw->n_levels == 2);
-    assert_int_equal(rw->n_candidates, rc->n_candidates);
-    assert_true(rw->n_candidates > 0);
-    for (size_t k = 0; k < rw->n_candidates; k++) {
-        assert_true(fabs(rw->candidates[k].x - (rc->candidates[k].x + (double)x0)) < 1e-9);
-        assert_true(fabs(rw->candidates[k].y - (rc->candidates[k].y + (double)y0)) < 1e-9);
-        assert_true(rw->candidates[k].confidence == rc->candidates[k].confidence);
+    assert_int_equal(rw->n_levels, 1);
+    assert_true(rw->heatmap_scale == whole->heatmap_scale);
+    const pf_image *hw = rw->heatmap, *ha = whole->heatmap;
+    assert_true(hw->width < ha->width && hw->height < ha->height);
+    assert_true(rw->heatmap_x0 + hw->width <= ha->width && rw->heatmap_y0 + hw->height <= ha->height);
+    for (size_t y = 0; y < hw->height; y++)
+        assert_memory_equal(hw->data + y * hw->stride,
+                            ha->data + (rw->heatmap_y0 + y) * ha->stride + rw->heatmap_x0,
+                            hw->width * sizeof *hw->data);
+    /* Its cells cover the window: the first lies within a cell of its corner. */
+    const double s = rw->heatmap_scale, k = (double)rw->heatmap_step;
+    double cx = (k * (double)rw->heatmap_x0 + 0.5) / s - 0.5, cy = (k * (double)rw->heatmap_y0 + 0.5) / s - 0.5;
+    assert_true(cx >= (double)x0 - 0.5 && cx < (double)x0 + k / s);
+    assert_true(cy >= (double)y0 - 0.5 && cy < (double)y0 + k / s);
+    /* Candidates: the whole image's inside the window, away from its edges (their places to
+     * rounding: level pixels counted from another origin), and only those. */
+    const double edge = (o.min_distance + 1) / s;
+    size_t inner = 0;
+    for (size_t i = 0; i < whole->n_candidates; i++) {
+        const pf_candidate *c = &whole->candidates[i];
+        int inside = c->x >= (double)x0 + edge && c->x <= (double)(x0 + w - 1) - edge &&
+                     c->y >= (double)y0 + edge && c->y <= (double)(y0 + h - 1) - edge;
+        if (!inside)
+            continue;
+        inner++;
+        int found = 0;
+        for (size_t j = 0; j < rw->n_candidates && !found; j++)
+            found = fabs(rw->candidates[j].x - c->x) < 1e-9 && fabs(rw->candidates[j].y - c->y) < 1e-9 &&
+                    rw->candidates[j].confidence == c->confidence && rw->candidates[j].type == c->type;
+        assert_true(found);
     }
-    assert_int_equal(rw->n_objects, rc->n_objects);
-    for (size_t i = 0; i < rw->n_objects; i++) {
-        const pf_object *a = &rw->objects[i], *b = &rc->objects[i];
-        assert_true(a->score == b->score);
-        for (size_t j = 0; j < a->n_points; j++)
-            assert_true(fabs(a->points[j][0] - b->points[j][0] - (double)x0) < 1e-9 &&
-                        fabs(a->points[j][1] - b->points[j][1] - (double)y0) < 1e-9);
-        /* The map puts the model's points where the object's points are, in the image. */
-        assert_true(fabs(a->map[0][3] - b->map[0][3] - (double)x0) < 1e-9);
-        assert_true(fabs(a->map[1][3] - b->map[1][3] - (double)y0) < 1e-9);
+    assert_true(inner > 10);
+    for (size_t j = 0; j < rw->n_candidates; j++) {
+        const pf_candidate *c = &rw->candidates[j];
+        assert_true(c->x >= (double)x0 - 0.5 - 1 / s && c->x <= (double)(x0 + w) - 0.5 + 1 / s);
+        assert_true(c->y >= (double)y0 - 0.5 - 1 / s && c->y <= (double)(y0 + h) - 0.5 + 1 / s);
     }
-    assert_non_null(rw->heatmap);
-    assert_int_equal(rw->heatmap_x0, x0);
-    assert_int_equal(rw->heatmap_y0, y0);
-    assert_int_equal(rc->heatmap_x0, 0);
+    assert_true(rw->n_candidates >= inner && rw->n_candidates < whole->n_candidates);
     pf_detections_free(rw);
-    pf_detections_free(rc);
+    pf_detections_free(whole);
 
     /* Beyond the image, or half-given: refused, nothing returned. */
     const size_t bad[][4] = {{0, 0, 321, 240}, {0, 0, 320, 241}, {320, 0, 1, 1}, {0, 240, 1, 1},
@@ -704,7 +709,15 @@ static void test_detect_window(void **state)
         assert_int_equal(pf_detect(d, &v, &b, &r), PF_ERR_ARG);
         assert_null(r);
     }
-    free(cut);
+    /* A window too small for a patch on the level: looked at, nothing there. */
+    pf_detect_options tiny = o;
+    tiny.roi_x = 0;
+    tiny.roi_y = 0;
+    tiny.roi_width = tiny.roi_height = 2;
+    pf_detections *r;
+    assert_int_equal(pf_detect(d, &v, &tiny, &r), PF_OK);
+    assert_true(r->n_candidates <= 4 && r->n_objects == 0);
+    pf_detections_free(r);
     free(px);
     pf_detector_free(d);
 }
@@ -770,7 +783,8 @@ static void test_tracking(void **state)
             moved.corners[j][1] -= (double)oy;
         }
         if (r->n_objects > 0) {
-            assert_true(fabs(r->objects[0].level_scale / last->objects[0].level_scale - 1) < 0.02);
+            assert_true(r->objects[0].level_scale == last->objects[0].level_scale);
+            assert_true(r->objects[0].level_size == last->objects[0].level_size);
             double e = corner_error(&r->objects[0], &moved);
             if (e < 0.1 * truth.objects[0].size) {
                 followed++;
@@ -793,7 +807,7 @@ static void test_tracking(void **state)
     pf_object ob;
     memset(&ob, 0, sizeof ob);
     ob.n_points = 7;
-    ob.level_scale = 1;
+    ob.level_size = 80;
     for (int j = 0; j < 7; j++) {
         ob.points[j][0] = 100 + 10 * j;
         ob.points[j][1] = 80 + 5 * j;
@@ -809,7 +823,7 @@ static void test_tracking(void **state)
     assert_int_equal(pf_detect_options_track(d, &ob, 320, 240, NAN, &o), PF_ERR_ARG);
     assert_int_equal(pf_detect_options_track(d, &ob, 320, 240, -1, &o), PF_ERR_ARG);
     pf_object bad = ob;
-    bad.level_scale = 0;
+    bad.level_size = 0;
     assert_int_equal(pf_detect_options_track(d, &bad, 320, 240, 0.5, &o), PF_ERR_ARG);
     bad = ob;
     bad.points[3][1] = NAN;

@@ -18,7 +18,9 @@
 /* What JS calls (with _malloc, _free and a few pf_ functions the Makefile exports). */
 EXPORT const char *pfw_option_names(void);
 EXPORT int pfw_detect(const pf_detector *detector, const uint8_t *rgba, size_t width,
-                      size_t height, const double *opts, pf_detections **out);
+                      size_t height, const double *opts, const double *track_points,
+                      size_t n_track, double track_size, double margin, double *window_out,
+                      pf_detections **out);
 EXPORT char *pfw_detections_json(const pf_detections *r);
 EXPORT int pfw_heatmap_values(const pf_detections *r, float *out, size_t capacity);
 EXPORT int pfw_heatmap_rgba(const pf_detections *r, double lo, double hi, uint8_t *out,
@@ -126,7 +128,7 @@ static char *finish(text_buf *b)
     X(min_distance) X(max_missing) X(threshold) X(confidence_weight) X(max_objects) X(step)      \
     X(cascade) X(exact) X(keep_heatmap) X(min_rigidity) X(min_edge_support) X(extra_candidates) \
     X(refine_radius) X(search_rigidity) X(seed_members) X(max_search_fits) X(threads)           \
-    X(part_types)
+    X(part_types) X(roi_x) X(roi_y) X(roi_width) X(roi_height)
 
 #define OPTION_NAME(name) #name ","
 #define OPTION_INDEX(name) OPT_##name,
@@ -155,14 +157,19 @@ static void set_flag(int *field, double v)
 }
 
 /* Runs pf_detect on RGBA pixels (width * 4 bytes a row) with the options in opts[OPT_COUNT].
- * The threshold's default is NaN (the bundle's), so a NaN there changes nothing either. */
+ * The threshold's default is NaN (the bundle's), so a NaN there changes nothing either.
+ * With n_track > 0, looks for an object of the last frame (its n_track points, x then y, and
+ * the size its level was made for) as pf_detect_options_track() says, within margin. window_out (4 doubles,
+ * may be NULL) gets the window looked in: x, y, width, height. */
 EXPORT int pfw_detect(const pf_detector *detector, const uint8_t *rgba, size_t width,
-                      size_t height, const double *opts, pf_detections **out)
+                      size_t height, const double *opts, const double *track_points,
+                      size_t n_track, double track_size, double margin, double *window_out,
+                      pf_detections **out)
 {
     if (!out)
         return PF_ERR_NULL;
     *out = NULL;
-    if (!opts)
+    if (!opts || (n_track > 0 && !track_points))
         return PF_ERR_NULL;
     pf_detect_options o;
     pf_detect_options_default(&o);
@@ -189,8 +196,34 @@ EXPORT int pfw_detect(const pf_detector *detector, const uint8_t *rgba, size_t w
     set_double(&o.max_search_fits, opts[OPT_max_search_fits]);
     set_count(&o.threads, opts[OPT_threads], 0);
     set_flag(&o.part_types, opts[OPT_part_types]);
+    set_count(&o.roi_x, opts[OPT_roi_x], SIZE_MAX);
+    set_count(&o.roi_y, opts[OPT_roi_y], SIZE_MAX);
+    set_count(&o.roi_width, opts[OPT_roi_width], SIZE_MAX);
+    set_count(&o.roi_height, opts[OPT_roi_height], SIZE_MAX);
     if (o.threads > MAX_THREADS && o.threads <= 64)
         o.threads = MAX_THREADS; /* the same result on fewer threads */
+    if (n_track > 0) {
+        if (n_track > PF_MAX_PARTS)
+            return PF_ERR_ARG;
+        pf_object last;
+        memset(&last, 0, sizeof last);
+        last.n_points = n_track;
+        last.level_size = track_size;
+        for (size_t j = 0; j < n_track; j++) {
+            last.points[j][0] = track_points[2 * j];
+            last.points[j][1] = track_points[2 * j + 1];
+        }
+        enum pf_status st = pf_detect_options_track(detector, &last, width, height, margin, &o);
+        if (st != PF_OK)
+            return st;
+    }
+    if (window_out) {
+        int whole = o.roi_width == 0 && o.roi_height == 0;
+        window_out[0] = (double)o.roi_x;
+        window_out[1] = (double)o.roi_y;
+        window_out[2] = whole ? (double)width : (double)o.roi_width;
+        window_out[3] = whole ? (double)height : (double)o.roi_height;
+    }
     size_t stride = width * 4;
     if (width != 0 && stride / 4 != width)
         return PF_ERR_SIZE;
@@ -221,6 +254,8 @@ EXPORT char *pfw_detections_json(const pf_detections *r)
         put_num(&b, o->rigidity);
         put_str(&b, ",\"levelScale\":");
         put_num(&b, o->level_scale);
+        put_str(&b, ",\"levelSize\":");
+        put_num(&b, o->level_size);
         put_str(&b, ",\"points\":[");
         for (size_t j = 0; j < o->n_points && j < PF_MAX_PARTS; j++) {
             put_str(&b, j ? ",[" : "[");
@@ -273,7 +308,7 @@ EXPORT char *pfw_detections_json(const pf_detections *r)
         put_fmt(&b, "{\"width\":%zu,\"height\":%zu,\"step\":%zu,\"scale\":", r->heatmap->width,
                 r->heatmap->height, r->heatmap_step);
         put_num(&b, r->heatmap_scale);
-        put_str(&b, "}");
+        put_fmt(&b, ",\"x0\":%zu,\"y0\":%zu}", r->heatmap_x0, r->heatmap_y0);
     } else
         put_str(&b, "null");
     put_str(&b, "}");

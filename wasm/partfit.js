@@ -112,7 +112,11 @@
        * opts: minSize, maxSize, levelRatio, maxCandidates (K), extraCandidates, seedMembers, candidateThreshold, minDistance,
        * maxMissing, threshold, confidenceWeight, maxObjects, step, cascade, exact, minRigidity,
        * searchRigidity, minEdgeSupport, refineRadius, heatmap (and the heatmap's colour range: heatmapRange [lo, hi],
-       * default [-0.8, 1]).
+       * default [-0.8, 1]); window {x, y, width, height}: look only there (the core's roi_*).
+       * Video: track, an object of the last frame's result (same size frames), looks for it
+       * only near where it was, on its level (pf_detect_options_track; trackMargin, default
+       * 0.5, times its size on each side), many times faster than the whole frame; the caller
+       * decides when to look at the whole frame again. The result's window is where it looked.
        */
       detect(image, opts = {}) {
         const det = this._live();
@@ -130,14 +134,30 @@
             if (v === undefined || v === null) continue;
             values[optionIndex.get(cName)] = Number(v);
           }
+          if (opts.window) {
+            const w = opts.window;
+            [w.x, w.y, w.width, w.height].forEach((v, i) => {
+              values[optionIndex.get(['roi_x', 'roi_y', 'roi_width', 'roi_height'][i])] = Number(v);
+            });
+          }
+          const track = opts.track ? opts.track.points : [];
+          const trackPtr = alloc(16 * track.length);
+          new Float64Array(buffer()).set(track.flat().map(Number), trackPtr / 8);
+          const windowPtr = alloc(32);
           const pixels = alloc(width * height * 4);
           const outPtr = alloc(4);
           new Float64Array(buffer()).set(values, optsPtr / 8);
           u8().set(data.subarray(0, width * height * 4), pixels);
-          check(M._pfw_detect(det, pixels, width, height, optsPtr, outPtr), 'detect');
+          check(M._pfw_detect(det, pixels, width, height, optsPtr, trackPtr, track.length,
+            opts.track ? Number(opts.track.levelSize) : 0,
+            opts.trackMargin === undefined ? 0.5 : Number(opts.trackMargin), windowPtr, outPtr), 'detect');
           const res = u32()[outPtr / 4];
           try {
-            return readResult(res, width, height, opts.heatmapRange || [-0.8, 1], alloc);
+            const r = readResult(res, width, height, opts.heatmapRange || [-0.8, 1], alloc);
+            const [x, y, w, h] = new Float64Array(buffer(), windowPtr, 4);
+            r.window = {x, y, width: w, height: h};
+            r.tracked = track.length > 0;
+            return r;
           } finally {
             M._pf_detections_free(res);
           }

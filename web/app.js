@@ -23,6 +23,8 @@
   // (max_size 0.5625); this adds the level for 0.9.
   const LARGE_CUBES = 0.9;
   const WEBCAM_WIDTH = 320;
+  // "Follow the cube": frames tracked between two looks at the whole frame (for other cubes).
+  const TRACK_REFRESH = 15;
   // The wireframe: the outline 1..6 and the front vertex 0 joined to 1, 3 and 5.
   const CUBE_EDGES = [[1, 2], [2, 3], [3, 4], [4, 5], [5, 6], [6, 1], [0, 1], [0, 3], [0, 5]];
   const COLOURS = {best: '#4fd18b', other: '#ffc83d', observed: '#ff5a4e', ring: '#54d6ff', truth: '#ffffff'};
@@ -34,7 +36,7 @@
   const ctx = canvas.getContext('2d');
   const controls = {
     threshold: $('threshold'), k: $('k'), missing: $('missing'), threads: $('threads'), types: $('types'),
-    large: $('large'), slots: $('slots'),
+    large: $('large'), slots: $('slots'), track: $('track'),
     showHeat: $('show-heat'), opacity: $('opacity'), showCand: $('show-cand'), showTruth: $('show-truth'),
   };
 
@@ -159,6 +161,7 @@
     controls.slots.value = String(FRAME_SLOTS);
     controls.types.checked = true;
     controls.large.checked = false;
+    controls.track.checked = true;
     showValues();
   }
 
@@ -345,8 +348,9 @@
     $('caption').innerHTML = '';
     const strong = document.createElement('strong');
     strong.textContent = n === 0 ? 'No cube' : `${n} cube${n === 1 ? '' : 's'}`;
-    $('caption').append(strong, ` in ${state.source.label}: ${result.width}×${result.height}, ` +
-      `${result.candidates.length} candidate corners on ${result.levels} pyramid levels.`);
+    const where = result.tracked ? `, followed in a ${result.window.width}×${result.window.height} window` : '';
+    $('caption').append(strong, ` in ${state.source.label}: ${result.width}×${result.height}${where}, ` +
+      `${result.candidates.length} candidate corners on ${result.levels} pyramid level${result.levels === 1 ? '' : 's'}.`);
   }
 
   // ---- drawing ------------------------------------------------------------------------------
@@ -372,9 +376,18 @@
       ctx.imageSmoothingEnabled = true;
       // Heatmap pixel i holds the margin at image pixel (k i + 0.5) / s - 0.5, the centre of a
       // cell k / s image pixels wide (canvas coordinates are image coordinates + 0.5).
-      const {scale: s, step: k} = r.heatmap;
+      // A window's heatmap starts at the window's origin.
+      const {scale: s, step: k, x0, y0} = r.heatmap;
       const origin = (0.5 - k / 2) / s;
-      ctx.drawImage(state.heat, origin, origin, (r.heatmap.width * k) / s, (r.heatmap.height * k) / s);
+      ctx.drawImage(state.heat, x0 + origin, y0 + origin, (r.heatmap.width * k) / s, (r.heatmap.height * k) / s);
+      ctx.restore();
+    }
+    if (r && r.tracked) {
+      ctx.save();
+      ctx.lineWidth = 1.5 * unit;
+      ctx.strokeStyle = COLOURS.ring;
+      ctx.setLineDash([5 * unit, 4 * unit]);
+      ctx.strokeRect(r.window.x, r.window.y, r.window.width, r.window.height);
       ctx.restore();
     }
     if (src.truth && controls.showTruth.checked) {
@@ -528,10 +541,11 @@
     $('webcam').textContent = 'Webcam';
   }
 
-  // One frame through a worker of the pool: alone, on the page's threads, else on one thread.
-  async function detectFrame(member, slots, image) {
+  // One frame through a worker of the pool: alone, on the page's threads, else on one thread;
+  // with `extra` options (a cube to track).
+  async function detectFrame(member, slots, image, extra = {}) {
     const copy = new Uint8ClampedArray(image.data);
-    const opts = {...detectOptions(), ...(slots > 1 ? {threads: 1} : {})};
+    const opts = {...detectOptions(), ...(slots > 1 ? {threads: 1} : {}), ...extra};
     const t0 = performance.now();
     const {result} = await member.request({type: 'detect', image: {data: copy, width: image.width,
       height: image.height}, opts}, [copy.buffer]);
@@ -539,18 +553,40 @@
     return result;
   }
 
+  // A video's frames: after a frame with a cube, the next looks for it only near where it was,
+  // on its level (the library's pf_detect_options_track); the whole frame when it is lost, and
+  // every TRACK_REFRESH frames for others.
+  function tracker(enabled) {
+    let last = null, since = 0;
+    return {
+      options() {
+        if (!enabled || !last || since >= TRACK_REFRESH) {
+          since = 0;
+          return {};
+        }
+        since++;
+        return {track: last};
+      },
+      heard(result) {
+        last = result.objects.length > 0 ? result.objects[0] : null;
+      },
+    };
+  }
+
   // Frames through `slots` workers of the pool at once, each worker taking the next frame as
   // soon as it is done with one, while more() holds; grab() gives a frame, done(result) (if
-  // given) hears of every result. Frames can finish out of order: one is drawn (then
-  // shown(result), if given, hears of it) if wanted() still holds and no later frame has been
-  // drawn.
-  async function runFrames(slots, label, {grab, more, wanted, shown, done}) {
+  // given) hears of every result; with track, cubes are followed from frame to frame. Frames
+  // can finish out of order: one is drawn (then shown(result), if given, hears of it) if
+  // wanted() still holds and no later frame has been drawn.
+  async function runFrames(slots, label, {grab, more, wanted, shown, done, track = false}) {
     const pool = await framePoolReady(slots);
+    const follow = tracker(track);
     let started = 0, drawn = 0;
     await Promise.all(pool.map(async (member) => {
       while (more()) {
         const k = ++started, image = grab();
-        const result = await detectFrame(member, pool.length, image);
+        const result = await detectFrame(member, pool.length, image, follow.options());
+        follow.heard(result);
         if (done) done(result);
         if (wanted() && k > drawn) {
           drawn = k;
@@ -570,6 +606,7 @@
         grab: () => pixelsOf(video, video.videoWidth, video.videoHeight, WEBCAM_WIDTH).image,
         more: live,
         wanted: live,
+        track: controls.track.checked,
         shown: () => {
           const now = performance.now();
           cam.fps = cam.fps ? 0.8 * cam.fps + 0.2 * (1000 / (now - last)) : 1000 / (now - last);
@@ -594,8 +631,10 @@
    * webcam's by default), the result drawn. Each worker detects one frame first,
    * untimed (a new worker's first call also compiles). Also: the mean round trip of a frame,
    * and how many different results (candidates and objects) the frames gave (the same
-   * picture: 1). */
-  async function benchmark(frames = 20, width = 320, height = 240, slots = Number(controls.slots.value)) {
+   * picture: 1), and how many frames were tracked. With track, cubes are followed from frame
+   * to frame as the webcam's are ("Follow the cube"); else every frame is detected whole. */
+  async function benchmark(frames = 20, width = 320, height = 240, slots = Number(controls.slots.value),
+    track = false) {
     await ready;
     if (!state.source) throw new Error('no picture');
     const bitmap = await createImageBitmap(state.source.image);
@@ -606,15 +645,17 @@
     };
     const pool = await framePoolReady(slots);
     await Promise.all(pool.map((member) => detectFrame(member, pool.length, grab())));
-    let started = 0, roundTrips = 0, last = null, key = null;
+    let started = 0, roundTrips = 0, last = null, key = null, tracked = 0;
     const results = new Set();
     const t0 = performance.now();
     await runFrames(pool.length, 'benchmark frames', {
       grab: () => { started++; return grab(); },
       more: () => started < frames,
       wanted: () => true,
+      track,
       done: (result) => {
         roundTrips += result.timings.roundTrip;
+        tracked += result.tracked ? 1 : 0;
         key = JSON.stringify([result.candidates,
           result.objects.map((o) => [o.score.toFixed(3), o.points.map((p) => p.map((v) => v.toFixed(3)))])]);
         results.add(key);
@@ -625,7 +666,7 @@
     bitmap.close();
     return {fps: (1000 * frames) / ms, frames, slots: pool.length, msPerFrame: ms / frames,
       latencyMs: roundTrips / frames, distinctResults: results.size, resultKey: key,
-      objects: last.objects.length};
+      objects: last.objects.length, tracked};
   }
 
   window.partfitDemo = {ready, state, benchmark, randomScene, loadUrl, detectSource};

@@ -21,8 +21,8 @@ static const char detect_usage[] =
     "  --heatmap OUT.png    the corner heatmap of the level that found the best cube\n"
     "                       (with several images, %d in either name is the image's number)\n"
     "  --threshold T        detection threshold on the search objective (default: the bundle's)\n"
-    "  -K N                 candidates a pyramid level that may seed a cube (default 12)\n"
-    "  --extra-candidates N weaker ones a level that may only complete one (default 18)\n"
+    "  -K N                 candidates a pyramid level that may seed a cube (default 18)\n"
+    "  --extra-candidates N weaker ones a level that may only complete one (default 20)\n"
     "  --seed-members N     how many of a cube's seed corners must be among the K (default\n"
     "                       all; 3 finds more cubes at about twice the search's time)\n"
     "  --max-missing N      corners a cube may miss (default 3)\n"
@@ -40,6 +40,13 @@ static const char detect_usage[] =
     "                       (default 0.2 and 0.5625: cubes up to about 0.7; 0.9 adds a\n"
     "                       level for larger ones)\n"
     "  --threads N          pyramid levels on up to N threads (default 1; the same result)\n"
+    "  --window X,Y,W,H     look only in this window of each image (pixels; sizes stay the\n"
+    "                       whole image's)\n"
+    "  --track              the images are a video's frames: each looks for the last one's\n"
+    "                       best cube near where it was, on its level (many times faster),\n"
+    "                       and at the whole frame when the last had none\n"
+    "  --track-margin M     the window around the last cube, M times its size each side\n"
+    "                       (default 0.5)\n"
     "  --max-search-fits N  a level's search may evaluate at most N fits, else an error\n"
     "                       (default no limit; for bundles one does not trust)\n"
     "  --full               the full heatmap instead of the cascade\n"
@@ -158,6 +165,31 @@ void cli_draw_object(cli_image *canvas, const pf_object *o, int best)
     cli_draw_text(canvas, left, top - 8 > 12 ? top - 8 : 12, text, size / 1200.0 + 0.3, colour);
 }
 
+/* The heatmap over the window it was computed in (the whole image without one). */
+static void draw_heatmap_in_window(cli_image *canvas, const pf_detect_options *o, const pf_image *heat)
+{
+    if (o->roi_width == 0) {
+        cli_draw_heatmap(canvas, heat, 0.65);
+        return;
+    }
+    cli_image part;
+    if (cli_image_alloc(&part, o->roi_width, o->roi_height, 3) != 0)
+        return;
+    for (int back = 0; back < 2; back++) {
+        for (size_t y = 0; y < o->roi_height; y++) {
+            uint8_t *whole = canvas->data + ((o->roi_y + y) * canvas->width + o->roi_x) * 3;
+            uint8_t *window = part.data + y * o->roi_width * 3;
+            if (back)
+                memcpy(whole, window, o->roi_width * 3);
+            else
+                memcpy(window, whole, o->roi_width * 3);
+        }
+        if (!back)
+            cli_draw_heatmap(&part, heat, 0.65);
+    }
+    cli_image_release(&part);
+}
+
 static void progress(size_t done, size_t total)
 {
     const int width = 30;
@@ -172,7 +204,8 @@ static void progress(size_t done, size_t total)
 int cmd_detect(int argc, char **argv)
 {
     const char *model_path = NULL, *overlay = NULL, *heatmap = NULL;
-    int json = 0, quiet = 0;
+    int json = 0, quiet = 0, track = 0;
+    double track_margin = 0.5;
     pf_detect_options opt;
     pf_detect_options_default(&opt);
     const char **images = malloc((size_t)argc * sizeof *images);
@@ -196,6 +229,18 @@ int cmd_detect(int argc, char **argv)
             opt.exact = 1;
         } else if (!strcmp(a, "--no-types")) {
             opt.part_types = 0;
+        } else if (!strcmp(a, "--track")) {
+            track = 1;
+        } else if (v && !strcmp(a, "--track-margin")) {
+            track_margin = atof(argv[++i]);
+        } else if (v && !strcmp(a, "--window")) {
+            char end;
+            if (sscanf(argv[++i], "%zu,%zu,%zu,%zu%c", &opt.roi_x, &opt.roi_y, &opt.roi_width,
+                       &opt.roi_height, &end) != 4 || argv[i][0] == '-') {
+                fprintf(stderr, "partfit detect: --window wants X,Y,W,H in pixels\n");
+                free(images);
+                return 2;
+            }
         } else if (v && !strcmp(a, "--model")) {
             model_path = argv[++i];
         } else if (v && !strcmp(a, "--overlay")) {
@@ -257,20 +302,37 @@ int cmd_detect(int argc, char **argv)
     opt.keep_heatmap = heatmap != NULL;
     const int show_progress = !quiet && n_images > 1 && isatty(2);
     int failures = 0;
+    /* With --track, the best cube of the frame before and that frame's size. */
+    pf_object last;
+    size_t last_w = 0, last_h = 0;
+    int have_last = 0;
     for (size_t i = 0; i < n_images; i++) {
         cli_image img;
         if (cli_image_load(images[i], &img) != 0) {
             failures++;
+            have_last = 0;
             continue;
         }
         pf_image_view view = cli_image_view(&img);
-        pf_detections *r;
-        st = pf_detect(det, &view, &opt, &r);
+        pf_detect_options frame = opt;
+        st = PF_OK;
+        if (have_last && img.width == last_w && img.height == last_h)
+            st = pf_detect_options_track(det, &last, img.width, img.height, track_margin, &frame);
+        pf_detections *r = NULL;
+        if (st == PF_OK)
+            st = pf_detect(det, &view, &frame, &r);
         if (st != PF_OK) {
             cli_fail("detect", images[i], st);
             failures++;
+            have_last = 0;
             cli_image_release(&img);
             continue;
+        }
+        have_last = track && r->n_objects > 0;
+        if (have_last) {
+            last = r->objects[0];
+            last_w = img.width;
+            last_h = img.height;
         }
         if (json) {
             cli_print_detections_json(stdout, images[i], img.width, img.height, r);
@@ -294,7 +356,7 @@ int cmd_detect(int argc, char **argv)
             cli_image canvas;
             if (cli_image_alloc(&canvas, img.width, img.height, 3) == 0) {
                 memcpy(canvas.data, img.data, img.width * img.height * 3);
-                cli_draw_heatmap(&canvas, r->heatmap, 0.65);
+                draw_heatmap_in_window(&canvas, &frame, r->heatmap);
                 name_for(heatmap, i, name, sizeof name);
                 failures += cli_image_save(name, &canvas) != 0;
                 cli_image_release(&canvas);

@@ -86,7 +86,7 @@ test('the demo page detects, draws and reads files', {skip: !HAS_MODEL && `no de
     assert.ok(drawn >= 7, `the wireframe's colour at only ${drawn} of 9 edges: ${distances}`);
 
     // "Large cubes" adds the pyramid level for cubes of 0.9 of the shorter side.
-    const levelsOf = (d) => Number((d.caption.match(/on (\d+) pyramid levels/) || [])[1]);
+    const levelsOf = (d) => Number((d.caption.match(/on (\d+) pyramid levels?/) || [])[1]);
     const large = await detectionAfter(page, () => page.check('#large'));
     assert.equal(levelsOf(first), 3, first.caption);
     assert.equal(levelsOf(large), 4, large.caption);
@@ -122,6 +122,26 @@ test('the demo page detects, draws and reads files', {skip: !HAS_MODEL && `no de
     assert.equal(pooled.distinctResults, 1, 'the same frame gave different results in the pool');
     assert.equal(pooled.resultKey, alone.resultKey, 'the pool and the main worker disagree');
     assert.ok(JSON.parse(pooled.resultKey)[0].length > 0, 'no candidates in the frames');
+
+    // "Follow the cube": after the first frame, the cube is looked for near where it was - the
+    // same cube, in a window on one level - but for the refresh every 15th frame. The frames: the
+    // first random scene whose cube is found at 320 x 240.
+    let full = null;
+    for (let seed = 1; seed <= 20 && !(full && full.objects > 0); seed++) {
+      await detectionAfter(page, () => page.evaluate((s) => window.partfitDemo.randomScene(s), seed));
+      full = await page.evaluate(() => window.partfitDemo.benchmark(1, 320, 240, 1));
+    }
+    assert.ok(full.objects > 0, 'no random scene with a cube found at 320 x 240');
+    const followed = await page.evaluate(() => window.partfitDemo.benchmark(6, 320, 240, 1, true));
+    assert.ok(followed.tracked >= 4, `only ${followed.tracked} of 6 frames tracked`);
+    assert.ok(followed.objects >= 1, 'the tracked frames lost the cube');
+    // Each corner of the followed cube near one of the whole frame's (a cube reads the same
+    // three ways round).
+    const best = (key) => JSON.parse(key)[1][0][1].map((p) => p.map(Number));
+    const whole = best(full.resultKey);
+    const moved = Math.max(...best(followed.resultKey).map(([x, y]) =>
+      Math.min(...whole.map(([u, v]) => Math.hypot(x - u, y - v)))));
+    assert.ok(moved < 3, `the followed cube's corners moved ${moved.toFixed(2)} px`);
 
     // Back to the first example for the screenshot, the heatmap at its default opacity.
     await detectionAfter(page, () => page.click('.examples button:first-child'));

@@ -60,6 +60,26 @@ function statusOf(fn, errorClass = PartfitError) {
   assert.fail('no error thrown');
 }
 
+// The module's objects against the native tool's (same count, model, observed corners, points
+// within 0.5 px, scores to 1e-3); gives the largest point difference.
+function assertSameObjects(what, got, want) {
+  let worst = 0;
+  assert.equal(got.length, want.length, `${what}: object count`);
+  for (let i = 0; i < want.length; i++) {
+    assert.equal(got[i].model, want[i].model);
+    assert.equal(got[i].points.length, want[i].points.length);
+    assert.deepEqual(got[i].observed, want[i].observed, `${what} object ${i}: observed corners`);
+    for (let j = 0; j < got[i].points.length; j++) {
+      const d = Math.hypot(got[i].points[j][0] - want[i].points[j][0], got[i].points[j][1] - want[i].points[j][1]);
+      worst = Math.max(worst, d);
+      assert.ok(d <= 0.5, `${what} object ${i} point ${j}: ${got[i].points[j]} vs ${want[i].points[j]}`);
+    }
+    assert.ok(Math.abs(got[i].score - want[i].score) <= 1e-3 * Math.max(1, Math.abs(want[i].score)),
+      `${what} object ${i}: score ${got[i].score} vs ${want[i].score}`);
+  }
+  return worst;
+}
+
 test('detections match the native library on the example scenes', {skip: !fs.existsSync(MODEL) && `no ${MODEL}`}, async () => {
   const sets = renderScenes();
   const pf = await partfit();
@@ -73,22 +93,8 @@ test('detections match the native library on the example scenes', {skip: !fs.exi
       assert.equal(native.length, set.files.length);
       set.files.forEach((file, f) => {
         const r = det.detect(readPng(file), set.js);
-        const want = native[f].detections;
-        assert.equal(r.objects.length, want.length, `${file}: object count`);
-        for (let i = 0; i < want.length; i++) {
-          const got = r.objects[i];
-          assert.equal(got.model, want[i].model);
-          assert.equal(got.points.length, want[i].points.length);
-          assert.deepEqual(got.observed, want[i].observed, `${file} object ${i}: observed corners`);
-          for (let j = 0; j < got.points.length; j++) {
-            const d = Math.hypot(got.points[j][0] - want[i].points[j][0], got.points[j][1] - want[i].points[j][1]);
-            worst = Math.max(worst, d);
-            assert.ok(d <= 0.5, `${file} object ${i} point ${j}: ${got.points[j]} vs ${want[i].points[j]}`);
-          }
-          assert.ok(Math.abs(got.score - want[i].score) <= 1e-3 * Math.max(1, Math.abs(want[i].score)),
-            `${file} object ${i}: score ${got.score} vs ${want[i].score}`);
-          objects++;
-        }
+        worst = Math.max(worst, assertSameObjects(file, r.objects, native[f].detections));
+        objects += r.objects.length;
         scenes++;
       });
     }
@@ -97,6 +103,47 @@ test('detections match the native library on the example scenes', {skip: !fs.exi
   }
   assert.ok(objects > 0, 'the example scenes should hold some cubes');
   console.log(`${objects} objects in ${scenes} scenes as natively; largest point difference ${worst.toFixed(3)} px`);
+});
+
+// A window, and a video's frames tracked (the last frame's best cube looked for near where it
+// was): as the tool's --window and --track give them.
+test('windows and tracking match the native tool', {skip: !fs.existsSync(MODEL) && `no ${MODEL}`}, async () => {
+  const [set] = renderScenes().filter((s) => s.seed === 23);
+  const file = set.files[0];
+  const pf = await partfit();
+  const det = pf.loadDetector(fs.readFileSync(MODEL));
+  const native = (...args) => execFileSync(TOOL, ['detect', '--model', MODEL, '--json', '--quiet', ...args],
+    {encoding: 'utf8'}).trim().split('\n').map((line) => JSON.parse(line).detections);
+  try {
+    const pixels = readPng(file);
+    const first = det.detect(pixels);
+    assert.ok(first.objects.length > 0, 'the demo scene holds a cube');
+    assert.equal(first.tracked, false);
+    assert.deepEqual(first.window, {x: 0, y: 0, width: 640, height: 480});
+    const next = det.detect(pixels, {track: first.objects[0], heatmap: true});
+    const [wantFirst, wantNext] = native('--track', file, file);
+    assertSameObjects('first frame', first.objects, wantFirst);
+    assertSameObjects('tracked frame', next.objects, wantNext);
+    assert.equal(next.tracked, true);
+    assert.equal(next.levels, 1);
+    const w = next.window;
+    assert.ok(w.width < 640 && w.height < 480 && w.x + w.width <= 640 && w.y + w.height <= 480);
+    assert.equal(next.heatmap.x0, w.x);
+    assert.equal(next.heatmap.y0, w.y);
+    for (const [x, y] of first.objects[0].points.filter(([x, y]) => x >= 0 && y >= 0 && x < 640 && y < 480)) {
+      assert.ok(x >= w.x && x < w.x + w.width && y >= w.y && y < w.y + w.height, `${x}, ${y} in the window`);
+    }
+    const inWindow = det.detect(pixels, {window: {x: 300, y: 0, width: 340, height: 240}});
+    assertSameObjects('window', inWindow.objects, native('--window', '300,0,340,240', file)[0]);
+    assert.ok(inWindow.objects.length > 0);
+    assert.equal(statusOf(() => det.detect(pixels, {window: {x: 300, y: 0, width: 341, height: 240}})), 2);
+    assert.equal(statusOf(() => det.detect(pixels, {track: {points: [[1e9, 0]], levelSize: 80}})), 2);
+    assert.equal(statusOf(() => det.detect(pixels, {track: first.objects[0], trackMargin: -1})), 2);
+    console.log(`tracked: ${next.objects.length} object(s) in a ${w.width} x ${w.height} window, ` +
+      `${next.timings.total.toFixed(0)} ms against ${first.timings.total.toFixed(0)} ms for the frame`);
+  } finally {
+    det.free();
+  }
 });
 
 // Candidates carry the part types of the bundle's type SVM, unless the option turns them off.
