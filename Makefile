@@ -326,6 +326,7 @@ eval: $(EVALS)
 	$(BUILD)/eval/eval_corners $(EVAL_REAL) | tee -a $(BUILD)/eval.txt
 	$(BUILD)/eval/eval_detect $(EVAL_REAL) | tee -a $(BUILD)/eval.txt
 	$(BUILD)/eval/eval_levels $(EVAL_REAL) | tee -a $(BUILD)/eval.txt
+	$(BUILD)/eval/eval_track | tee -a $(BUILD)/eval.txt
 	@if [ -f $(RERANK_BUNDLE) ]; then \
 	  $(BUILD)/eval/eval_detect --model $(RERANK_BUNDLE) --name rerank $(EVAL_REAL) | tee -a $(BUILD)/eval.txt; \
 	else echo "(no $(RERANK_BUNDLE): make reranker, then make eval, evaluates the re-ranker too)"; fi

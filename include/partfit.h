@@ -1237,8 +1237,8 @@ PF_API void pf_detections_free(pf_detections *detections);
  * Video: options for looking again, in the next frame (width x height, as the last), for an
  * object pf_detect found in the last one: only near where it was, on the pyramid level it was
  * found on. options (the caller's, e.g. its defaults) get a window (roi_*) around the object's
- * points, grown on each side by margin (0 to 10; 0.5 suits a hand-held object at 10 frames a
- * second) times the larger side of their box and cut to the image, and min_size = max_size =
+ * points, grown on each side by margin (0 to 10; PF_TRACK_MARGIN measured best) times the
+ * larger side of their box and cut to the image, and min_size = max_size =
  * that level's, at most 12 candidates that may seed an object and 10 more (the window holds
  * little but the object; the search grows with about K^4); everything else stays. One level of a window costs a fraction of the whole
  * pyramid (make bench: detect.track_speedup). What comes back is a detection of its own,
@@ -1249,6 +1249,7 @@ PF_API void pf_detections_free(pf_detections *detections);
  * the object lies wholly outside the frame or is not one pf_detect could give (its level_size
  * not positive, a point not finite).
  */
+#define PF_TRACK_MARGIN 0.3
 PF_API enum pf_status pf_detect_options_track(const pf_detector *detector,
                                               const pf_object *previous, size_t width,
                                               size_t height, double margin,

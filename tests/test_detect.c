@@ -642,7 +642,10 @@ static void test_detect_window(void **state)
     all.roi_height = 240;
     assert_int_equal(pf_detect(d, &v, &all, &same), PF_OK);
     assert_int_equal(same->n_candidates, whole->n_candidates);
-    assert_memory_equal(same->candidates, whole->candidates, whole->n_candidates * sizeof *whole->candidates);
+    for (size_t k = 0; k < whole->n_candidates; k++) { /* field by field: a struct has padding */
+        const pf_candidate *a = &same->candidates[k], *b = &whole->candidates[k];
+        assert_true(a->x == b->x && a->y == b->y && a->confidence == b->confidence && a->type == b->type);
+    }
     assert_int_equal(same->heatmap->width, whole->heatmap->width);
     pf_detections_free(same);
 
@@ -762,7 +765,7 @@ static void test_tracking(void **state)
         pf_image_view f = {px + (oy * W + ox) * 3, 320, 240, W * 3, PF_RGB8};
         pf_detect_options o;
         pf_detect_options_default(&o);
-        assert_int_equal(pf_detect_options_track(d, &last->objects[0], 320, 240, 0.5, &o), PF_OK);
+        assert_int_equal(pf_detect_options_track(d, &last->objects[0], 320, 240, PF_TRACK_MARGIN, &o), PF_OK);
         /* The window holds the last object, on its level, with fewer candidates. */
         assert_true(o.roi_width > 0 && o.roi_x + o.roi_width <= 320 && o.roi_y + o.roi_height <= 240);
         assert_true(o.min_size == o.max_size && o.max_candidates <= 12 && o.extra_candidates <= 10);

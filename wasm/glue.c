@@ -159,7 +159,8 @@ static void set_flag(int *field, double v)
 /* Runs pf_detect on RGBA pixels (width * 4 bytes a row) with the options in opts[OPT_COUNT].
  * The threshold's default is NaN (the bundle's), so a NaN there changes nothing either.
  * With n_track > 0, looks for an object of the last frame (its n_track points, x then y, and
- * the size its level was made for) as pf_detect_options_track() says, within margin. window_out (4 doubles,
+ * the size its level was made for) as pf_detect_options_track() says, within margin (NaN:
+ * PF_TRACK_MARGIN). window_out (4 doubles,
  * may be NULL) gets the window looked in: x, y, width, height. */
 EXPORT int pfw_detect(const pf_detector *detector, const uint8_t *rgba, size_t width,
                       size_t height, const double *opts, const double *track_points,
@@ -213,7 +214,8 @@ EXPORT int pfw_detect(const pf_detector *detector, const uint8_t *rgba, size_t w
             last.points[j][0] = track_points[2 * j];
             last.points[j][1] = track_points[2 * j + 1];
         }
-        enum pf_status st = pf_detect_options_track(detector, &last, width, height, margin, &o);
+        enum pf_status st = pf_detect_options_track(detector, &last, width, height,
+                                                    isnan(margin) ? PF_TRACK_MARGIN : margin, &o);
         if (st != PF_OK)
             return st;
     }

@@ -115,7 +115,7 @@
        * default [-0.8, 1]); window {x, y, width, height}: look only there (the core's roi_*).
        * Video: track, an object of the last frame's result (same size frames), looks for it
        * only near where it was, on its level (pf_detect_options_track; trackMargin, default
-       * 0.5, times its size on each side), many times faster than the whole frame; the caller
+       * the library's PF_TRACK_MARGIN, times its size on each side), many times faster than the whole frame; the caller
        * decides when to look at the whole frame again. The result's window is where it looked.
        */
       detect(image, opts = {}) {
@@ -150,7 +150,7 @@
           u8().set(data.subarray(0, width * height * 4), pixels);
           check(M._pfw_detect(det, pixels, width, height, optsPtr, trackPtr, track.length,
             opts.track ? Number(opts.track.levelSize) : 0,
-            opts.trackMargin === undefined ? 0.5 : Number(opts.trackMargin), windowPtr, outPtr), 'detect');
+            opts.trackMargin === undefined ? NaN : Number(opts.trackMargin), windowPtr, outPtr), 'detect');
           const res = u32()[outPtr / 4];
           try {
             const r = readResult(res, width, height, opts.heatmapRange || [-0.8, 1], alloc);

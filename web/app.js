@@ -374,12 +374,12 @@
       ctx.save();
       ctx.globalAlpha = Number(controls.opacity.value);
       ctx.imageSmoothingEnabled = true;
-      // Heatmap pixel i holds the margin at image pixel (k i + 0.5) / s - 0.5, the centre of a
-      // cell k / s image pixels wide (canvas coordinates are image coordinates + 0.5).
-      // A window's heatmap starts at the window's origin.
+      // Heatmap pixel i holds the margin at image pixel (k (i + x0) + 0.5) / s - 0.5, the centre
+      // of a cell k / s image pixels wide (canvas coordinates are image coordinates + 0.5); x0,
+      // y0 are 0 but for a window's heatmap, which holds its cells only.
       const {scale: s, step: k, x0, y0} = r.heatmap;
-      const origin = (0.5 - k / 2) / s;
-      ctx.drawImage(state.heat, x0 + origin, y0 + origin, (r.heatmap.width * k) / s, (r.heatmap.height * k) / s);
+      const edge = (first) => (k * first + 0.5 - k / 2) / s;
+      ctx.drawImage(state.heat, edge(x0), edge(y0), (r.heatmap.width * k) / s, (r.heatmap.height * k) / s);
       ctx.restore();
     }
     if (r && r.tracked) {

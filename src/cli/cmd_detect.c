@@ -40,13 +40,13 @@ static const char detect_usage[] =
     "                       (default 0.2 and 0.5625: cubes up to about 0.7; 0.9 adds a\n"
     "                       level for larger ones)\n"
     "  --threads N          pyramid levels on up to N threads (default 1; the same result)\n"
-    "  --window X,Y,W,H     look only in this window of each image (pixels; sizes stay the\n"
-    "                       whole image's)\n"
+    "  --window X,Y,W,H     candidates only in this window of each image, pixels (its\n"
+    "                       margins those of the whole image's levels; sizes the image's)\n"
     "  --track              the images are a video's frames: each looks for the last one's\n"
     "                       best cube near where it was, on its level (many times faster),\n"
     "                       and at the whole frame when the last had none\n"
     "  --track-margin M     the window around the last cube, M times its size each side\n"
-    "                       (default 0.5)\n"
+    "                       (default 0.3)\n"
     "  --max-search-fits N  a level's search may evaluate at most N fits, else an error\n"
     "                       (default no limit; for bundles one does not trust)\n"
     "  --full               the full heatmap instead of the cascade\n"
@@ -205,7 +205,7 @@ int cmd_detect(int argc, char **argv)
 {
     const char *model_path = NULL, *overlay = NULL, *heatmap = NULL;
     int json = 0, quiet = 0, track = 0;
-    double track_margin = 0.5;
+    double track_margin = PF_TRACK_MARGIN;
     pf_detect_options opt;
     pf_detect_options_default(&opt);
     const char **images = malloc((size_t)argc * sizeof *images);

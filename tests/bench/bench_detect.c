@@ -18,8 +18,6 @@ static int compare_double(const void *a, const void *b)
     return (x > y) - (x < y);
 }
 
-/* The tracking window's margin, the demo page's. */
-#define TRACK_MARGIN 0.5
 
 /* Whether two detections are one object: every point within 2 px. */
 static int same_object(const pf_object *a, const pf_object *b)
@@ -178,7 +176,7 @@ int main(void)
             pf_detect_options to;
             pf_detect_options_default(&to);
             pf_detections *again;
-            if (pf_detect_options_track(det, &r->objects[0], 320, 240, TRACK_MARGIN, &to) != PF_OK)
+            if (pf_detect_options_track(det, &r->objects[0], 320, 240, PF_TRACK_MARGIN, &to) != PF_OK)
                 return 1;
             t0 = bench_now_ms();
             if (pf_detect(det, &q, &to, &again) != PF_OK)

@@ -5,7 +5,9 @@
  * 18, the library's, else the defaults); and frames per second of 320x240 frames through the page's webcam
  * path (grab, worker, draw): a frame at a time on one thread, then on threads (the threaded
  * module, which the page runs when served cross-origin isolated), then as the webcam sends them,
- * a frame a worker at once, one worker a core (wasm.browser_qvga_fps: the page's default).
+ * a frame a worker at once, one worker a core (wasm.browser_qvga_fps: the page's default);
+ * last, on a rendered scene with a cube, the same with the cube followed from frame to frame
+ * (wasm.browser_qvga_tracking_fps, the page's "Follow the cube") and without.
  *   node tests/web/bench.js BUILD_DIR      (BUILD_DIR/web built; BENCH_RUNS, BENCH_FRAMES)
  */
 'use strict';
@@ -71,7 +73,7 @@ async function main() {
   // Chromium: the same picture in the page's worker, then QVGA frames through the webcam path;
   // with the page's threads control at 1, then at its default (every thread the module has).
   const demo = await openDemo(web);
-  let browser, browserMt, fps, fpsMt, fpsPool, pageThreads;
+  let browser, browserMt, fps, fpsMt, fpsPool, pageThreads, fpsCube, fpsTrack, cubeSeed;
   try {
     const setThreads = (n) => demo.page.evaluate((v) => {
       const el = document.getElementById('threads');
@@ -95,6 +97,18 @@ async function main() {
     fpsMt = await demo.page.evaluate((n) => window.partfitDemo.benchmark(n, 320, 240, 1), frames);
     // The webcam's own path: a frame a worker at once, one a core (the page's default).
     fpsPool = await demo.page.evaluate((n) => window.partfitDemo.benchmark(n, 320, 240), 2 * frames);
+    // A video with a cube in view (the demo scene has none at 320 x 240 that the detector
+    // finds): the first random scene with one, every frame detected whole, then followed from
+    // frame to frame as the page's "Follow the cube" does.
+    for (cubeSeed = 1; cubeSeed <= 20; cubeSeed++) {
+      await demo.page.evaluate((seed) => window.partfitDemo.randomScene(seed), cubeSeed);
+      const one = await demo.page.evaluate(() => window.partfitDemo.benchmark(1, 320, 240, 1));
+      if (one.objects > 0) break;
+    }
+    if (cubeSeed <= 20) {
+      fpsCube = await demo.page.evaluate((n) => window.partfitDemo.benchmark(n, 320, 240), 2 * frames);
+      fpsTrack = await demo.page.evaluate((n) => window.partfitDemo.benchmark(n, 320, 240, undefined, true), 2 * frames);
+    }
   } finally {
     await demo.close();
   }
@@ -119,6 +133,14 @@ async function main() {
   line('wasm.browser_qvga_pool_latency_ms', fpsPool.latencyMs);
   line('wasm.browser_qvga_fps', fpsPool.fps);
   line('wasm.browser_qvga_pool_speedup', fpsPool.fps / fpsMt.fps);
+  if (fpsTrack) {
+    line('wasm.browser_qvga_cube_seed', cubeSeed);
+    line('wasm.browser_qvga_cube_fps', fpsCube.fps);
+    line('wasm.browser_qvga_tracking_fps', fpsTrack.fps);
+    line('wasm.browser_qvga_tracked_frames', fpsTrack.tracked / fpsTrack.frames);
+    line('wasm.browser_qvga_tracking_latency_ms', fpsTrack.latencyMs);
+    line('wasm.tracking_speedup', fpsTrack.fps / fpsCube.fps);
+  }
   line('wasm.module_kb', fs.statSync(path.join(build, 'wasm', 'partfit.wasm')).size / 1024);
   line('wasm.module_mt_kb', fs.statSync(path.join(build, 'wasm', 'partfit-mt.wasm')).size / 1024);
 }

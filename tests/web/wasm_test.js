@@ -128,8 +128,12 @@ test('windows and tracking match the native tool', {skip: !fs.existsSync(MODEL) 
     assert.equal(next.levels, 1);
     const w = next.window;
     assert.ok(w.width < 640 && w.height < 480 && w.x + w.width <= 640 && w.y + w.height <= 480);
-    assert.equal(next.heatmap.x0, w.x);
-    assert.equal(next.heatmap.y0, w.y);
+    // The heatmap holds the window's cells: its first at the window's corner (within a cell).
+    const {scale: s, step: k, x0, y0} = next.heatmap;
+    for (const [first, at] of [[x0, w.x], [y0, w.y]]) {
+      const centre = (k * first + 0.5) / s - 0.5;
+      assert.ok(centre >= at - 0.5 && centre < at + k / s, `heatmap cell ${first} at ${centre} for ${at}`);
+    }
     for (const [x, y] of first.objects[0].points.filter(([x, y]) => x >= 0 && y >= 0 && x < 640 && y < 480)) {
       assert.ok(x >= w.x && x < w.x + w.width && y >= w.y && y < w.y + w.height, `${x}, ${y} in the window`);
     }

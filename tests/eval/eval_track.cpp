@@ -1,0 +1,161 @@
+// make eval, video: a cube followed from one frame to the next (pf_detect_options_track)
+// against the next frame detected whole. Frames are 320 x 240 views of a 400 x 300 rendered
+// scene (held-out seeds), the second moved by d pixels right or left and d up or down: a
+// pan. For each scene whose first frame's best detection is a cube (the PCK rule of
+// eval_detect: 5 of its visible corners within 0.1 x its box's larger side, any order), the
+// second frame detected whole and tracked from that detection; a detection of the second is
+// right by the same rule against the moved truth. One thread.
+//   eval_track [--model FILE] [--scenes N] [--shift D]...   (default 400 scenes, shifts 8, 16)
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <vector>
+
+#include "partfit.h"
+
+enum { SCENE_W = 400, SCENE_H = 300, FRAME_W = 320, FRAME_H = 240, ORIGIN_X = 40, ORIGIN_Y = 30 };
+
+static double now_ms()
+{
+    using namespace std::chrono;
+    return duration<double, std::milli>(steady_clock::now().time_since_epoch()).count();
+}
+
+// Whether the object is one of the scene's cubes, the frame's origin at (ox, oy): 5 of the
+// cube's visible corners each near a distinct point of the object.
+static bool right(const pf_object &o, const pf_synth_truth &t, double ox, double oy)
+{
+    for (size_t i = 0; i < t.n_objects; i++) {
+        const pf_synth_object &c = t.objects[i];
+        if (!c.is_cube)
+            continue;
+        const double tol = 0.1 * std::fmax(c.box[2], c.box[3]);
+        bool used[PF_MAX_PARTS] = {false};
+        int hits = 0;
+        for (int j = 0; j < 7; j++) {
+            if (!c.visible[j])
+                continue;
+            int best = -1;
+            double best_d = tol;
+            for (size_t q = 0; q < o.n_points; q++) {
+                double d = std::hypot(o.points[q][0] + ox - c.corners[j][0], o.points[q][1] + oy - c.corners[j][1]);
+                if (!used[q] && d <= best_d) {
+                    best = (int)q;
+                    best_d = d;
+                }
+            }
+            if (best >= 0) {
+                used[best] = true;
+                hits++;
+            }
+        }
+        if (hits >= 5)
+            return true;
+    }
+    return false;
+}
+
+struct Tally {
+    int followed = 0, whole_right = 0, tracked_right = 0, tracked_none = 0;
+    double whole_ms = 0, tracked_ms = 0, window_pixels = 0;
+};
+
+int main(int argc, char **argv)
+{
+    const char *model = "models/cube.pfd";
+    int scenes = 400;
+    std::vector<int> shifts;
+    for (int i = 1; i < argc; i++) {
+        if (!strcmp(argv[i], "--model") && i + 1 < argc)
+            model = argv[++i];
+        else if (!strcmp(argv[i], "--scenes") && i + 1 < argc)
+            scenes = atoi(argv[++i]);
+        else if (!strcmp(argv[i], "--shift") && i + 1 < argc)
+            shifts.push_back(atoi(argv[++i]));
+        else {
+            fprintf(stderr, "usage: eval_track [--model FILE] [--scenes N] [--shift D]...\n");
+            return 2;
+        }
+    }
+    if (shifts.empty())
+        shifts = {8, 16};
+    for (int d : shifts)
+        if (d < 0 || d > ORIGIN_Y) {
+            fprintf(stderr, "eval_track: shifts from 0 to %d\n", ORIGIN_Y);
+            return 2;
+        }
+    pf_detector *det;
+    if (pf_detector_load_file(model, &det) != PF_OK) {
+        fprintf(stderr, "eval_track: cannot load %s\n", model);
+        return 1;
+    }
+    pf_synth_params sp;
+    pf_synth_params_default(&sp);
+    sp.width = SCENE_W;
+    sp.height = SCENE_H;
+    std::vector<uint8_t> px(SCENE_W * SCENE_H * 3);
+    std::vector<Tally> tally(shifts.size());
+    int found_first = 0;
+    for (int s = 0; s < scenes; s++) {
+        pf_synth_truth truth;
+        if (pf_synth_render(&sp, 800000 + (uint64_t)s, PF_RGB8, px.data(), SCENE_W * 3, &truth) != PF_OK)
+            return 1;
+        auto frame = [&](int x, int y) {
+            return pf_image_view{px.data() + ((size_t)y * SCENE_W + (size_t)x) * 3, FRAME_W, FRAME_H, SCENE_W * 3, PF_RGB8};
+        };
+        pf_image_view first = frame(ORIGIN_X, ORIGIN_Y);
+        pf_detections *r0;
+        if (pf_detect(det, &first, nullptr, &r0) != PF_OK)
+            return 1;
+        if (r0->n_objects == 0 || !right(r0->objects[0], truth, ORIGIN_X, ORIGIN_Y)) {
+            pf_detections_free(r0);
+            continue;
+        }
+        found_first++;
+        for (size_t k = 0; k < shifts.size(); k++) {
+            const int x = ORIGIN_X + (s & 1 ? shifts[k] : -shifts[k]), y = ORIGIN_Y + (s & 2 ? shifts[k] : -shifts[k]);
+            pf_image_view next = frame(x, y);
+            Tally &t = tally[k];
+            pf_detections *whole, *tracked;
+            double t0 = now_ms();
+            if (pf_detect(det, &next, nullptr, &whole) != PF_OK)
+                return 1;
+            double t1 = now_ms();
+            pf_detect_options o;
+            pf_detect_options_default(&o);
+            if (pf_detect_options_track(det, &r0->objects[0], FRAME_W, FRAME_H, PF_TRACK_MARGIN, &o) != PF_OK)
+                return 1;
+            double t2 = now_ms();
+            if (pf_detect(det, &next, &o, &tracked) != PF_OK)
+                return 1;
+            double t3 = now_ms();
+            t.followed++;
+            t.whole_ms += t1 - t0;
+            t.tracked_ms += t3 - t2;
+            t.window_pixels += (double)(o.roi_width * o.roi_height) / (FRAME_W * FRAME_H);
+            t.whole_right += whole->n_objects > 0 && right(whole->objects[0], truth, x, y);
+            t.tracked_right += tracked->n_objects > 0 && right(tracked->objects[0], truth, x, y);
+            t.tracked_none += tracked->n_objects == 0;
+            pf_detections_free(whole);
+            pf_detections_free(tracked);
+        }
+        pf_detections_free(r0);
+    }
+    printf("track.scenes %d\n", scenes);
+    printf("track.first_frame_cubes %d\n", found_first);
+    for (size_t k = 0; k < shifts.size(); k++) {
+        const Tally &t = tally[k];
+        const double n = t.followed ? t.followed : 1;
+        printf("track.shift%d.whole_right %.4f\n", shifts[k], t.whole_right / n);
+        printf("track.shift%d.tracked_right %.4f\n", shifts[k], t.tracked_right / n);
+        printf("track.shift%d.tracked_lost %.4f\n", shifts[k], t.tracked_none / n);
+        printf("track.shift%d.whole_ms %.1f\n", shifts[k], t.whole_ms / n);
+        printf("track.shift%d.tracked_ms %.1f\n", shifts[k], t.tracked_ms / n);
+        printf("track.shift%d.speedup %.2f\n", shifts[k], t.tracked_ms > 0 ? t.whole_ms / t.tracked_ms : 0);
+        printf("track.shift%d.window_pixels %.3f\n", shifts[k], t.window_pixels / n);
+    }
+    pf_detector_free(det);
+    return 0;
+}
