@@ -554,8 +554,8 @@
   }
 
   // A video's frames: after a frame with a cube, the next looks for it only near where it was,
-  // on its level (the library's pf_detect_options_track); the whole frame when it is lost, and
-  // every TRACK_REFRESH frames for others.
+  // on its level (the library's pf_detect_options_track); the whole frame when it is lost (that
+  // frame again, below), and every TRACK_REFRESH frames for others.
   function tracker(enabled) {
     let last = null, since = 0;
     return {
@@ -585,7 +585,9 @@
     await Promise.all(pool.map(async (member) => {
       while (more()) {
         const k = ++started, image = grab();
-        const result = await detectFrame(member, pool.length, image, follow.options());
+        let result = await detectFrame(member, pool.length, image, follow.options());
+        // Lost: the same frame looked at whole at once (the tracked look cost a tenth of it).
+        if (result.tracked && result.objects.length === 0) result = await detectFrame(member, pool.length, image);
         follow.heard(result);
         if (done) done(result);
         if (wanted() && k > drawn) {
