@@ -695,6 +695,21 @@ static void test_detect_window(void **state)
         assert_true(c->y >= (double)y0 - 0.5 - 1 / s && c->y <= (double)(y0 + h) - 0.5 + 1 / s);
     }
     assert_true(rw->n_candidates >= inner && rw->n_candidates < whole->n_candidates);
+    /* Windows on levels on threads: the same (two levels here). */
+    pf_detect_options two = in;
+    two.min_size = 0.15;
+    two.threads = 2;
+    pf_detect_options one = two;
+    one.threads = 1;
+    pf_detections *r1, *r2;
+    assert_int_equal(pf_detect(d, &v, &one, &r1), PF_OK);
+    assert_int_equal(pf_detect(d, &v, &two, &r2), PF_OK);
+    assert_int_equal(r1->n_levels, 2);
+    assert_int_equal(r2->n_candidates, r1->n_candidates);
+    for (size_t j = 0; j < r1->n_candidates; j++)
+        assert_true(r2->candidates[j].x == r1->candidates[j].x && r2->candidates[j].confidence == r1->candidates[j].confidence);
+    pf_detections_free(r1);
+    pf_detections_free(r2);
     pf_detections_free(rw);
     pf_detections_free(whole);
 

@@ -47,6 +47,29 @@ test ! -s "$tmp/lim.out"
 "$tool" detect --json --quiet "$scene" "$scene" > "$tmp/two.json"
 test "$(wc -l < "$tmp/two.json")" -eq 2
 
+# A window: the cube's quarter finds it, the opposite one nothing; a video of the same frame
+# twice (--track): the first line as alone, the second the cube again, looked for near it.
+"$tool" detect --json --window 300,0,340,240 "$scene" | grep -q '"model": "cube"'
+"$tool" detect --json --window 0,240,300,240 "$scene" | grep -q '"detections": \[\]'
+"$tool" detect --json --quiet --track "$scene" "$scene" > "$tmp/track.json"
+head -n 1 "$tmp/track.json" | sed 's/"timing_ms".*//' > "$tmp/track1.txt"
+sed 's/"timing_ms".*//' "$tmp/out.json" | cmp - "$tmp/track1.txt"
+tail -n 1 "$tmp/track.json" | grep -q '"detections": \[{"model": "cube"'
+for bad in "--window 0,0,641,480" "--window 640,0,1,1"; do
+    # shellcheck disable=SC2086
+    if "$tool" detect --json $bad "$scene" > "$tmp/bad.out" 2> "$tmp/bad.err"; then
+        echo "detect accepted $bad"; exit 1
+    fi
+    grep -q "out of range" "$tmp/bad.err"
+done
+if "$tool" detect --window 1,2,3 "$scene" > /dev/null 2> "$tmp/win.err"; then exit 1; fi
+grep -q "X,Y,W,H" "$tmp/win.err"
+if "$tool" detect --json --quiet --track --track-margin -1 "$scene" "$scene" > "$tmp/tm.out" 2> "$tmp/tm.err"; then
+    echo "detect tracked with a negative margin"; exit 1
+fi
+grep -q "out of range" "$tmp/tm.err"
+test "$(wc -l < "$tmp/tm.out")" -eq 1
+
 # Part types: with them off the cube is still found; a type SVM trained on a few scenes bundles
 # and detects; what cannot type the cube's corners (the corner SVM) or bad training options are
 # refused with a message.
