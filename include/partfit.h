@@ -1179,7 +1179,8 @@ typedef struct pf_detect_options {
                                    are taken only within it, and each level's heatmap is
                                    computed only there and half a patch around (whose pixels
                                    its patches see): the same margins as the whole image's
-                                   levels have there, for a fraction of the cost. Sizes stay
+                                   levels have there, for a fraction of the cost (a bundle's
+                                   re-ranker sees that part only). Sizes stay
                                    the whole image's. Both sizes 0 (the default): the whole
                                    image; a window beyond the image is PF_ERR_ARG.
                                    pf_detect_options_track() sets it for a video's next frame */

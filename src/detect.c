@@ -1467,9 +1467,9 @@ enum pf_status pf_detect_options_track(const pf_detector *d, const pf_object *pr
     options->roi_width = (size_t)(x1 - x0) + 1;
     options->roi_height = (size_t)(y1 - y0) + 1;
     options->min_size = options->max_size = size;
-    /* A window holds the object and little else; the search grows with about K^4. Measured
-     * on 70 tracked synthetic frames: K 12 + 10 found as many again as K 18 + 20 in a fifth of
-     * the time. */
+    /* A window holds the object and little else; the search grows with about K^4. On tracked
+     * synthetic frames K 12 + 10 found about as many as 18 + 20 in a quarter of the time
+     * (README, "Video"). */
     if (options->max_candidates > TRACK_CANDIDATES)
         options->max_candidates = TRACK_CANDIDATES;
     if (options->extra_candidates > TRACK_EXTRA)
@@ -1549,8 +1549,8 @@ enum pf_status pf_detect(const pf_detector *d, const pf_image_view *view,
             size_t cx[2], cy[2];
             if (!window_axis(options->roi_x, options->roi_width, job->scale, w, reach, options->step,
                              &job->cx, &job->cw, cx) ||
-                !window_axis(options->roi_y, options->roi_height, (double)h / (double)gray->height, h,
-                             reach, options->step, &job->cy, &job->ch, cy) ||
+                !window_axis(options->roi_y, options->roi_height, job->scale, h, reach, options->step,
+                             &job->cy, &job->ch, cy) ||
                 job->cw < patch || job->ch < patch)
                 continue; /* the window holds too little of this level */
             job->cells[0] = cx[0];

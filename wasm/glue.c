@@ -160,8 +160,8 @@ static void set_flag(int *field, double v)
  * The threshold's default is NaN (the bundle's), so a NaN there changes nothing either.
  * With n_track > 0, looks for an object of the last frame (its n_track points, x then y, and
  * the size its level was made for) as pf_detect_options_track() says, within margin (NaN:
- * PF_TRACK_MARGIN). window_out (4 doubles,
- * may be NULL) gets the window looked in: x, y, width, height. */
+ * PF_TRACK_MARGIN). window_out (4 doubles, may be NULL) gets the window looked in: x, y,
+ * width, height. */
 EXPORT int pfw_detect(const pf_detector *detector, const uint8_t *rgba, size_t width,
                       size_t height, const double *opts, const double *track_points,
                       size_t n_track, double track_size, double margin, double *window_out,
