@@ -1,5 +1,5 @@
 /* The README's example, built against the installed library by tests/cli/install.sh: cubes in
- * a picture with the default detector. The picture here is a rendered scene, the one make demo
+ * a picture with the default detector, then in a video's next frame. The picture here is a rendered scene, the one make demo
  * uses (partfit synth --seed 23 renders pf_synth_render()'s seed 23 x 2^32 first); a program of
  * yours passes its own pixels. */
 #include <partfit.h>
@@ -38,6 +38,21 @@ int main(int argc, char **argv)
                    o->observed[j] ? "" : " (predicted: not seen)");
     }
     printf("%zu objects in %.0f ms\n", found->n_objects, found->timing.total_ms);
+
+    /* A video's next frame (here the same picture): the best cube looked for near where it
+     * was, on its level. */
+    if (found->n_objects > 0) {
+        pf_object last = found->objects[0];
+        pf_detect_options o;
+        pf_detect_options_default(&o);
+        pf_detections *next;
+        if (pf_detect_options_track(detector, &last, view.width, view.height, PF_TRACK_MARGIN, &o) != PF_OK ||
+            pf_detect(detector, &view, &o, &next) != PF_OK)
+            return 1;
+        printf("next frame: %zu cube%s followed in %.0f ms\n", next->n_objects,
+               next->n_objects == 1 ? "" : "s", next->timing.total_ms);
+        pf_detections_free(next);
+    }
 
     pf_detections_free(found);
     pf_detector_free(detector);
