@@ -112,11 +112,12 @@
        * opts: minSize, maxSize, levelRatio, maxCandidates (K), extraCandidates, seedMembers, candidateThreshold, minDistance,
        * maxMissing, threshold, confidenceWeight, maxObjects, step, cascade, exact, minRigidity,
        * searchRigidity, minEdgeSupport, refineRadius, heatmap (and the heatmap's colour range: heatmapRange [lo, hi],
-       * default [-0.8, 1]); window {x, y, width, height}: look only there (the core's roi_*).
-       * Video: track, an object of the last frame's result (same size frames), looks for it
-       * only near where it was, on its level (pf_detect_options_track; trackMargin, default
-       * the library's PF_TRACK_MARGIN, times its size on each side), many times faster than the whole frame; the caller
-       * decides when to look at the whole frame again. The result's window is where it looked.
+       * default [-0.8, 1]); window {x, y, width, height}: candidates only there (the core's
+       * roi_*). Video: track, an object of the last frame's result (same size frames), looks
+       * for it only near where it was, on its level (pf_detect_options_track; trackMargin,
+       * default the library's PF_TRACK_MARGIN, times its size on each side), many times faster
+       * than the whole frame; the caller decides when to look at the whole frame again. The
+       * result's window is where it looked.
        */
       detect(image, opts = {}) {
         const det = this._live();

@@ -15,7 +15,7 @@ const {execFileSync} = require('node:child_process');
 const fs = require('node:fs');
 const path = require('node:path');
 const {readPng} = require('./png.js');
-const {openDemo} = require('./browser.js');
+const {openDemo, sceneWithCube} = require('./browser.js');
 
 const build = path.resolve(process.argv[2] || 'build');
 const web = path.join(build, 'web');
@@ -73,7 +73,7 @@ async function main() {
   // Chromium: the same picture in the page's worker, then QVGA frames through the webcam path;
   // with the page's threads control at 1, then at its default (every thread the module has).
   const demo = await openDemo(web);
-  let browser, browserMt, fps, fpsMt, fpsPool, pageThreads, fpsCube, fpsTrack, cubeSeed;
+  let browser, browserMt, fps, fpsMt, fpsPool, pageThreads, fpsCube, fpsTrack, cubeScene;
   try {
     const setThreads = (n) => demo.page.evaluate((v) => {
       const el = document.getElementById('threads');
@@ -100,12 +100,8 @@ async function main() {
     // A video with a cube in view (the demo scene has none at 320 x 240 that the detector
     // finds): the first random scene with one, every frame detected whole, then followed from
     // frame to frame as the page's "Follow the cube" does.
-    for (cubeSeed = 1; cubeSeed <= 20; cubeSeed++) {
-      await demo.page.evaluate((seed) => window.partfitDemo.randomScene(seed), cubeSeed);
-      const one = await demo.page.evaluate(() => window.partfitDemo.benchmark(1, 320, 240, 1));
-      if (one.objects > 0) break;
-    }
-    if (cubeSeed <= 20) {
+    cubeScene = await sceneWithCube(demo.page);
+    if (cubeScene) {
       fpsCube = await demo.page.evaluate((n) => window.partfitDemo.benchmark(n, 320, 240), 2 * frames);
       fpsTrack = await demo.page.evaluate((n) => window.partfitDemo.benchmark(n, 320, 240, undefined, true), 2 * frames);
     }
@@ -134,7 +130,7 @@ async function main() {
   line('wasm.browser_qvga_fps', fpsPool.fps);
   line('wasm.browser_qvga_pool_speedup', fpsPool.fps / fpsMt.fps);
   if (fpsTrack) {
-    line('wasm.browser_qvga_cube_seed', cubeSeed);
+    line('wasm.browser_qvga_cube_seed', cubeScene.seed);
     line('wasm.browser_qvga_cube_fps', fpsCube.fps);
     line('wasm.browser_qvga_tracking_fps', fpsTrack.fps);
     line('wasm.browser_qvga_tracked_frames', fpsTrack.tracked / fpsTrack.frames);

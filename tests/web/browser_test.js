@@ -9,7 +9,7 @@ const assert = require('node:assert/strict');
 const fs = require('node:fs');
 const path = require('node:path');
 const test = require('node:test');
-const {openDemo} = require('./browser.js');
+const {openDemo, sceneWithCube} = require('./browser.js');
 
 const ROOT = path.resolve(__dirname, '../..');
 const BUILD = path.resolve(ROOT, process.env.PARTFIT_BUILD || 'build');
@@ -126,12 +126,9 @@ test('the demo page detects, draws and reads files', {skip: !HAS_MODEL && `no de
     // "Follow the cube": after the first frame, the cube is looked for near where it was - the
     // same cube, in a window on one level - but for the refresh every 15th frame. The frames: the
     // first random scene whose cube is found at 320 x 240.
-    let full = null;
-    for (let seed = 1; seed <= 20 && !(full && full.objects > 0); seed++) {
-      await detectionAfter(page, () => page.evaluate((s) => window.partfitDemo.randomScene(s), seed));
-      full = await page.evaluate(() => window.partfitDemo.benchmark(1, 320, 240, 1));
-    }
-    assert.ok(full.objects > 0, 'no random scene with a cube found at 320 x 240');
+    const withCube = await sceneWithCube(page);
+    assert.ok(withCube, 'no random scene with a cube found at 320 x 240');
+    const full = withCube.frame;
     const followed = await page.evaluate(() => window.partfitDemo.benchmark(6, 320, 240, 1, true));
     assert.ok(followed.tracked >= 4, `only ${followed.tracked} of 6 frames tracked`);
     assert.ok(followed.objects >= 1, 'the tracked frames lost the cube');
