@@ -990,6 +990,11 @@ typedef struct pf_search_params {
                                   writing nothing; the exact search's worst case grows like
                                   the brute force, and a caller facing models or candidates it
                                   does not control can bound its time. Default 0: no limit */
+    const uint32_t *allowed_points; /* NULL (default), or one mask a candidate, which the caller
+                                  keeps: bit j set when the candidate may be model point j (and
+                                  its part type allows it). A tracker's prior, for one: each
+                                  point only near where it was. The search stays exact for the
+                                  assignments the masks allow */
 } pf_search_params;
 
 typedef struct pf_detection {
@@ -1184,6 +1189,17 @@ typedef struct pf_detect_options {
                                    the whole image's. Both sizes 0 (the default): the whole
                                    image; a window beyond the image is PF_ERR_ARG.
                                    pf_detect_options_track() sets it for a video's next frame */
+    size_t track_n_points;      /* > 0: an object followed from the frame before (what
+                                   pf_detect_options_track() sets): a shape model of this many
+                                   points (and of track_model's name, unless "") looks for
+                                   each point only within track_radius pixels of its place in
+                                   track_points, the object's points (pf_search_params'
+                                   allowed_points), and reports what scores at least
+                                   track_threshold where that is below threshold. Default 0 */
+    double track_points[PF_MAX_PARTS][2];
+    double track_radius;
+    double track_threshold;     /* default PF_TRACK_THRESHOLD */
+    char track_model[32];
 } pf_detect_options;
 
 PF_API void pf_detect_options_default(pf_detect_options *options);
@@ -1236,21 +1252,28 @@ PF_API void pf_detections_free(pf_detections *detections);
 
 /*
  * Video: options for looking again, in the next frame (width x height, as the last), for an
- * object pf_detect found in the last one: only near where it was, on the pyramid level it was
- * found on. options (the caller's, e.g. its defaults) get a window (roi_*) around the object's
- * points, grown on each side by margin (0 to 10; PF_TRACK_MARGIN measured best) times the
- * larger side of their box and cut to the image, and min_size = max_size =
- * that level's, at most 12 candidates that may seed an object and 10 more (the window holds
- * little but the object; the search grows with about K^4); everything else stays. One level of a window costs a fraction of the whole
- * pyramid (make bench: detect.track_speedup). What comes back is a detection of its own,
- * not an update of the last: the caller decides when to look at the whole frame again - when
- * the object is lost, and now and then for new ones. Within the window the level's margins
- * are those of the whole frame's same level, so on an unchanged frame the object comes back
- * unless stronger peaks nearby crowd its corners out of the fewer candidates. PF_ERR_ARG when
- * the object lies wholly outside the frame or is not one pf_detect could give (its level_size
- * not positive, a point not finite).
+ * object pf_detect found in the last one: each of its points only near where it was, on the
+ * pyramid level it was found on. margin (0 to 1; PF_TRACK_MARGIN measured best) is how far a
+ * point may have moved, a fraction of the frame's shorter side. options (the caller's, e.g.
+ * its defaults) get:
+ *   - a window (roi_*): the object's points' box grown by that much each side, cut to the
+ *     image; min_size = max_size = the object's level;
+ *   - the object's points and that radius (track_*): its model point j may only be a
+ *     candidate within the radius of where point j was, so the search weighs readings of the
+ *     same object only; it then reports what scores track_threshold (PF_TRACK_THRESHOLD,
+ *     against the bundle's 10) and what is rigid enough for min_rigidity, and its own rigidity
+ *     bar (search_rigidity) is min_rigidity;
+ *   - 22 candidates at most, all of which may seed an object (max_candidates, and
+ *     extra_candidates 0).
+ * Everything else stays. One level of a window costs a fraction of the whole pyramid (make
+ * bench: detect.track_speedup). What comes back is a detection of its own, its points in
+ * the same order as the last one's: the caller decides when to look at the whole frame again
+ * - when the object is lost, and now and then for new ones. PF_ERR_ARG when the object lies
+ * wholly outside the frame or is not one pf_detect could give (its level_size not positive,
+ * a point not finite).
  */
-#define PF_TRACK_MARGIN 0.3
+#define PF_TRACK_MARGIN 0.12
+#define PF_TRACK_THRESHOLD 3.0
 PF_API enum pf_status pf_detect_options_track(const pf_detector *detector,
                                               const pf_object *previous, size_t width,
                                               size_t height, double margin,

@@ -24,8 +24,7 @@
 #define MAX_THREADS 64
 #define MAX_UPSCALE 4.0
 /* The candidates a tracking window's level takes at most (pf_detect_options_track). */
-#define TRACK_CANDIDATES 12
-#define TRACK_EXTRA 10
+#define TRACK_CANDIDATES 22
 /* What a level accepts, in training sizes, and the least edge ratio of a cube (see plausible). */
 #define MIN_LEVEL_SIZE 0.55
 #define MAX_LEVEL_SIZE 1.8
@@ -618,6 +617,11 @@ void pf_detect_options_default(pf_detect_options *o)
     o->threads = 1;
     o->max_search_fits = 0;
     o->roi_x = o->roi_y = o->roi_width = o->roi_height = 0;
+    o->track_n_points = 0;
+    memset(o->track_points, 0, sizeof o->track_points);
+    o->track_radius = 0;
+    o->track_threshold = PF_TRACK_THRESHOLD;
+    memset(o->track_model, 0, sizeof o->track_model);
 }
 
 void pf_detections_free(pf_detections *r)
@@ -642,8 +646,15 @@ static enum pf_status check_options(const pf_detect_options *o)
         !(o->search_rigidity >= 0 && o->search_rigidity <= 1) ||
         !(o->min_edge_support >= 0 && o->min_edge_support <= 1) ||
         !(o->refine_radius == 0 || (o->refine_radius >= 1 && o->refine_radius <= 64)) ||
-        o->threads == 0 || o->threads > MAX_THREADS || !(o->max_search_fits >= 0))
+        o->threads == 0 || o->threads > MAX_THREADS || !(o->max_search_fits >= 0) ||
+        o->track_n_points > PF_MAX_PARTS ||
+        (o->track_n_points > 0 && !(o->track_radius > 0 && o->track_radius < 1e7)) ||
+        isnan(o->track_threshold) || o->track_threshold == INFINITY ||
+        !memchr(o->track_model, 0, sizeof o->track_model))
         return PF_ERR_ARG;
+    for (size_t j = 0; j < o->track_n_points; j++)
+        if (!(fabs(o->track_points[j][0]) < 1e7 && fabs(o->track_points[j][1]) < 1e7))
+            return PF_ERR_ARG; /* NaN too */
     return PF_OK;
 }
 
@@ -1221,6 +1232,34 @@ static enum pf_status keep_window_cells(level_job *job)
     return PF_OK;
 }
 
+/* Whether the options follow an object of this shape model. */
+static int tracks(const pf_detect_options *o, const pf_shape *shape)
+{
+    if (o->track_n_points == 0)
+        return 0;
+    pf_shape_desc sd;
+    pf_shape_describe(shape, &sd);
+    return sd.n_points == o->track_n_points && (!o->track_model[0] || !strcmp(o->track_model, sd.name));
+}
+
+/* Following an object: a candidate (level pixels of the job's part) may be the model points
+ * whose place in the frame before lies within the radius. */
+static void track_masks(const pf_detect_options *o, const level_job *job, const pf_candidate *c,
+                        size_t n, uint32_t *masks)
+{
+    const double r2 = o->track_radius * o->track_radius;
+    for (size_t i = 0; i < n; i++) {
+        const double x = (c[i].x + (double)job->cx + 0.5) / job->scale - 0.5;
+        const double y = (c[i].y + (double)job->cy + 0.5) / job->scale - 0.5;
+        masks[i] = 0;
+        for (size_t j = 0; j < o->track_n_points; j++) {
+            const double dx = x - o->track_points[j][0], dy = y - o->track_points[j][1];
+            if (dx * dx + dy * dy <= r2)
+                masks[i] |= (uint32_t)1 << j;
+        }
+    }
+}
+
 static void run_level(const level_inputs *in, level_job *job)
 {
     const pf_detector *d = in->d;
@@ -1272,6 +1311,7 @@ static void run_level(const level_inputs *in, level_job *job)
     pf_image_free(level);
     double t2 = pf__now_ms();
     size_t cap_objects = 0;
+    uint32_t *masks = NULL; /* following an object: the model points each candidate may be */
     for (size_t s = 0; s < d->n_shapes && st == PF_OK; s++) {
         pf_search_params sp;
         pf_search_params_default(&sp);
@@ -1304,6 +1344,15 @@ static void run_level(const level_inputs *in, level_job *job)
         sp.accept = level_accepts;
         sp.accept_near = level_accepts_near;
         sp.accept_user = &lc;
+        if (tracks(options, d->shapes[s])) {
+            if (!masks && !(masks = malloc((n_cand ? n_cand : 1) * sizeof *masks))) {
+                st = PF_ERR_NOMEM;
+                break;
+            }
+            track_masks(options, job, job->cand, n_cand, masks);
+            sp.allowed_points = masks;
+            sp.threshold = fmin(sp.threshold, options->track_threshold);
+        }
         size_t n_det = 0;
         st = pf_search(d->shapes[s], job->cand, n_cand, &sp, dets, options->max_objects, &n_det, NULL);
         if (st == PF_OK && n_det > 0) {
@@ -1341,6 +1390,7 @@ static void run_level(const level_inputs *in, level_job *job)
     pf_image_free(gx);
     pf_image_free(gy);
     free(dets);
+    free(masks);
     job->timing.search_ms += pf__now_ms() - t2;
     job->st = st;
 }
@@ -1441,7 +1491,7 @@ enum pf_status pf_detect_options_track(const pf_detector *d, const pf_object *pr
         return PF_ERR_NULL;
     if (width == 0 || height == 0 || width > PF_IMAGE_MAX_SIDE || height > PF_IMAGE_MAX_SIDE)
         return PF_ERR_SIZE;
-    if (!(margin >= 0 && margin <= 10) || previous->n_points == 0 ||
+    if (!(margin > 0 && margin <= 1) || previous->n_points == 0 ||
         previous->n_points > PF_MAX_PARTS || !(previous->level_size > 0) ||
         !isfinite(previous->level_size))
         return PF_ERR_ARG;
@@ -1450,7 +1500,10 @@ enum pf_status pf_detect_options_track(const pf_detector *d, const pf_object *pr
             return PF_ERR_ARG; /* NaN too */
     double box[4];
     object_box(previous, box);
-    const double grow = margin * fmax(box[2] - box[0], box[3] - box[1]);
+    /* How far a point may have moved: a fraction of the frame, not of the object, since a
+     * camera's or a hand's motion does not scale with the object's size. */
+    const double shorter = (double)(width < height ? width : height);
+    const double grow = margin * shorter;
     /* Whole pixels whose centres lie in the grown box, cut to the image. */
     const double x0 = fmax(0, ceil(box[0] - grow)), y0 = fmax(0, ceil(box[1] - grow));
     const double x1 = fmin((double)width - 1, floor(box[2] + grow));
@@ -1458,7 +1511,6 @@ enum pf_status pf_detect_options_track(const pf_detector *d, const pf_object *pr
     if (x1 < x0 || y1 < y0)
         return PF_ERR_ARG;
     /* The level it was found on, the very same: sizes make levels (pf_detect). */
-    const double shorter = (double)(width < height ? width : height);
     const double size = previous->level_size / shorter;
     if (!(size > 0) || size > 100)
         return PF_ERR_ARG;
@@ -1467,13 +1519,21 @@ enum pf_status pf_detect_options_track(const pf_detector *d, const pf_object *pr
     options->roi_width = (size_t)(x1 - x0) + 1;
     options->roi_height = (size_t)(y1 - y0) + 1;
     options->min_size = options->max_size = size;
-    /* A window holds the object and little else; the search grows with about K^4. On tracked
-     * synthetic frames K 12 + 10 found about as many as 18 + 20 in a quarter of the time
-     * (README, "Video"). */
-    if (options->max_candidates > TRACK_CANDIDATES)
-        options->max_candidates = TRACK_CANDIDATES;
-    if (options->extra_candidates > TRACK_EXTRA)
-        options->extra_candidates = TRACK_EXTRA;
+    /* Each point is looked for only near where it was, so the search sees few assignments:
+     * every candidate may seed one, and the search's rigidity bar is the reported one, since
+     * what it weighs are readings of the same cube (make eval's eval_track: with 0.7, 0.74 of
+     * the cubes were followed, with 0.9, 0.91). */
+    options->track_n_points = previous->n_points;
+    memcpy(options->track_points, previous->points, previous->n_points * sizeof previous->points[0]);
+    options->track_radius = grow;
+    memcpy(options->track_model, previous->model, sizeof options->track_model);
+    options->track_model[sizeof options->track_model - 1] = 0;
+    options->search_rigidity = options->min_rigidity;
+    /* A window holds the object and little else: 22 candidates, all of which may seed, found
+     * as many cubes as 38 in two thirds of the time (README, "Video"). */
+    const size_t total = options->max_candidates + options->extra_candidates;
+    options->max_candidates = total < TRACK_CANDIDATES ? total : TRACK_CANDIDATES;
+    options->extra_candidates = 0;
     return PF_OK;
 }
 

@@ -75,8 +75,8 @@
 
 typedef struct cand {
     double x, y, conf;
-    int type;
-    size_t index; /* in the caller's array */
+    uint32_t points; /* bit j: it may be model point j (its part type, the caller's mask) */
+    size_t index;    /* in the caller's array */
 } cand;
 
 typedef struct list {
@@ -137,9 +137,14 @@ typedef struct state {
     double conf;            /* sum of assigned confidences, model-point order not needed here */
 } state;
 
-static bool compatible(int cand_type, int point_type)
+static bool type_compatible(int cand_type, int point_type)
 {
     return cand_type < 0 || point_type < 0 || cand_type == point_type;
+}
+
+static bool compatible(const cand *c, size_t j)
+{
+    return (c->points >> j) & 1;
 }
 
 /* Whether candidate r lies within max_extent of every candidate assign (ranks, or MISSING /
@@ -294,7 +299,7 @@ static void brute(search *s, int *assign, size_t j, size_t n_missing)
         return;
     }
     for (size_t r = 0; r < s->n; r++) {
-        if (s->used[r] || !compatible(s->c[r].type, s->shape->type[j]))
+        if (s->used[r] || !compatible(&s->c[r], j))
             continue;
         s->used[r] = 1;
         assign[j] = (int)r;
@@ -622,7 +627,7 @@ static void gather_grid(const search *s, size_t j, list from, double px, double 
                     continue;
                 const cand *c = &s->c[rank];
                 double dx = c->x - px, dy = c->y - py;
-                if (dx * dx + dy * dy <= rho2 && compatible(c->type, s->shape->type[j]))
+                if (dx * dx + dy * dy <= rho2 && compatible(c, j))
                     out[n++] = rank;
             }
         }
@@ -1205,7 +1210,6 @@ static double best_in_disc(const search *s, size_t j, size_t floor_rank, double 
     if (!disc_cells(s, px, py, rho2, &b))
         return -INFINITY;
     double best = -INFINITY;
-    int type = s->shape->type[j];
     if ((double)(b.x1 - b.x0 + 1) * (double)(b.y1 - b.y0 + 1) * 2 >= (double)s->n) {
         list l = compat_after(s, j, true, floor_rank);
         for (size_t k = 0; k < l.len; k++) {
@@ -1233,7 +1237,7 @@ static double best_in_disc(const search *s, size_t j, size_t floor_rank, double 
                 if (rank <= floor_rank || s->used[rank])
                     continue;
                 double dx = c->x - px, dy = c->y - py, e2 = dx * dx + dy * dy;
-                if (e2 > rho2 || !compatible(c->type, type))
+                if (e2 > rho2 || !compatible(c, j))
                     continue;
                 if (s->beta * c->conf > *cap)
                     *cap = s->beta * c->conf;
@@ -1494,7 +1498,7 @@ static void last_level(search *s, state *st, seed *sd)
             hyp *h = &H[k];
             size_t j = h->j;
             if (ub_of[k] < bound_of(s) - tol_of(bound_of(s)) ||
-                !compatible(s->c[r].type, s->shape->type[j]))
+                !compatible(&s->c[r], j))
                 continue;
             if (!seed_may_win(s, sd, h, r, base, ub_of[k], g_all[k]))
                 continue;
@@ -1595,7 +1599,7 @@ static void seed_level(search *s, state *st, seed *sd)
         for (size_t i = 0; i < n_indep; i++) {
             size_t j = indep[i];
             if (ub_of[j] < bound_of(s) - tol_of(bound_of(s)) ||
-                !compatible(s->c[r].type, s->shape->type[j]))
+                !compatible(&s->c[r], j))
                 continue;
             seed saved = *sd;
             add_member(s, sd, r, j);
@@ -1674,16 +1678,14 @@ static void build_grid(search *s)
 
 static void prepare_round(search *s)
 {
-    bool model_typed = false, cands_typed = false;
-    for (size_t j = 0; j < s->m; j++)
-        model_typed |= s->shape->type[j] >= 0;
+    const uint32_t every = s->m < 32 ? ((uint32_t)1 << s->m) - 1 : UINT32_MAX;
+    s->untyped = true;
     for (size_t r = 0; r < s->n; r++)
-        cands_typed |= s->c[r].type >= 0;
-    s->untyped = !model_typed || !cands_typed;
+        s->untyped &= (s->c[r].points & every) == every;
     for (size_t j = 0; j < s->m; j++) {
         size_t k = 0;
         for (size_t r = 0; r < s->n; r++)
-            if (compatible(s->c[r].type, s->shape->type[j]))
+            if (compatible(&s->c[r], j))
                 s->compat[j * s->n + k++] = r;
         s->compat_len[j] = k;
     }
@@ -1726,6 +1728,7 @@ void pf_search_params_default(pf_search_params *params)
     params->accept_near = NULL;
     params->deepening_passes = DEEPENING_PASSES;
     params->max_fits = 0;
+    params->allowed_points = NULL;
 }
 
 double pf_search_count(size_t m, size_t n, size_t max_missing)
@@ -1833,10 +1836,16 @@ enum pf_status pf_search(const pf_shape *shape, const pf_candidate *candidates, 
     double fits = 0, leaves = 0;
     while (found < capacity) {
         s.n = 0;
-        for (size_t i = 0; i < n; i++)
-            if (!taken[i])
-                s.c[s.n++] = (cand){candidates[i].x, candidates[i].y, candidates[i].confidence,
-                                    candidates[i].type, i};
+        for (size_t i = 0; i < n; i++) {
+            if (taken[i])
+                continue;
+            uint32_t points = 0;
+            for (size_t j = 0; j < s.m; j++)
+                if (type_compatible(candidates[i].type, shape->type[j]) &&
+                    (!params->allowed_points || (params->allowed_points[i] >> j & 1)))
+                    points |= (uint32_t)1 << j;
+            s.c[s.n++] = (cand){candidates[i].x, candidates[i].y, candidates[i].confidence, points, i};
+        }
         qsort(s.c, s.n, sizeof *s.c, by_rank);
         prepare_round(&s);
         s.seed_limit = params->seed_candidates > 0 && params->seed_candidates < s.n

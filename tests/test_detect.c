@@ -742,8 +742,9 @@ static void test_detect_window(void **state)
 
 /* A video: a 320 x 240 frame panning over a larger rendered scene, 4 px right and 3 down a
  * frame. The first frame's cube, found by pf_detect, is followed frame after frame through
- * pf_detect_options_track() alone - one level, a window around the last object - with its
- * corners where the scene's truth has moved them. */
+ * pf_detect_options_track() alone - one level, a window around the last object, each point
+ * near where it was - with its corners where the scene's truth has moved them; and into a
+ * frame without it, where nothing is found. */
 static void test_tracking(void **state)
 {
     (void)state;
@@ -781,9 +782,13 @@ static void test_tracking(void **state)
         pf_detect_options o;
         pf_detect_options_default(&o);
         assert_int_equal(pf_detect_options_track(d, &last->objects[0], 320, 240, PF_TRACK_MARGIN, &o), PF_OK);
-        /* The window holds the last object, on its level, with fewer candidates. */
+        /* The window holds the last object, on its level, with fewer candidates, each of its
+         * points looked for near where it was. */
         assert_true(o.roi_width > 0 && o.roi_x + o.roi_width <= 320 && o.roi_y + o.roi_height <= 240);
-        assert_true(o.min_size == o.max_size && o.max_candidates <= 12 && o.extra_candidates <= 10);
+        assert_true(o.min_size == o.max_size && o.max_candidates <= 22 && o.extra_candidates == 0);
+        assert_int_equal(o.track_n_points, 7);
+        assert_true(o.track_radius == PF_TRACK_MARGIN * 240 && o.search_rigidity == o.min_rigidity);
+        assert_true(memcmp(o.track_points, last->objects[0].points, 7 * sizeof o.track_points[0]) == 0);
         for (size_t j = 0; j < 7; j++) {
             double x = last->objects[0].points[j][0], y = last->objects[0].points[j][1];
             if (x >= 0 && x <= 319 && y >= 0 && y <= 239)
@@ -801,6 +806,14 @@ static void test_tracking(void **state)
             moved.corners[j][1] -= (double)oy;
         }
         if (r->n_objects > 0) {
+            /* Each observed point came from a candidate within the radius of the same point
+             * of the last frame (refinement moves it by at most its radius on the level). */
+            const pf_object *now = &r->objects[0];
+            const double reach = o.track_radius + o.refine_radius / now->level_scale + 1e-9;
+            for (size_t j = 0; j < 7; j++)
+                if (now->observed[j])
+                    assert_true(hypot(now->points[j][0] - o.track_points[j][0],
+                                      now->points[j][1] - o.track_points[j][1]) <= reach);
             assert_true(r->objects[0].level_scale == last->objects[0].level_scale);
             assert_true(r->objects[0].level_size == last->objects[0].level_size);
             double e = corner_error(&r->objects[0], &moved);
@@ -817,6 +830,38 @@ static void test_tracking(void **state)
                   (unsigned long long)(seed - 1), followed, FRAMES - 1, followed ? error / followed : 0,
                   track_ms / (FRAMES - 1), full_ms);
     assert_int_equal(followed, FRAMES - 1);
+
+    /* The cube gone (an empty rendered frame): nothing is followed into it, though the
+     * threshold is lower. */
+    sp.p_empty = 1;
+    assert_int_equal(pf_synth_render(&sp, 810100, PF_RGB8, px, W * 3, &truth), PF_OK);
+    assert_int_equal(truth.n_objects, 0);
+    pf_image_view gone = {px, 320, 240, W * 3, PF_RGB8};
+    pf_detect_options og;
+    pf_detect_options_default(&og);
+    assert_int_equal(pf_detect_options_track(d, &last->objects[0], 320, 240, PF_TRACK_MARGIN, &og), PF_OK);
+    pf_detections *none;
+    assert_int_equal(pf_detect(d, &gone, &og, &none), PF_OK);
+    assert_int_equal(none->n_objects, 0);
+    pf_detections_free(none);
+
+    /* Bad tracking fields refuse the options. */
+    pf_detect_options bad_o = og;
+    bad_o.track_n_points = PF_MAX_PARTS + 1;
+    assert_int_equal(pf_detect(d, &gone, &bad_o, &none), PF_ERR_ARG);
+    assert_null(none);
+    bad_o = og;
+    bad_o.track_radius = 0;
+    assert_int_equal(pf_detect(d, &gone, &bad_o, &none), PF_ERR_ARG);
+    bad_o = og;
+    bad_o.track_points[6][0] = NAN;
+    assert_int_equal(pf_detect(d, &gone, &bad_o, &none), PF_ERR_ARG);
+    bad_o = og;
+    bad_o.track_threshold = NAN;
+    assert_int_equal(pf_detect(d, &gone, &bad_o, &none), PF_ERR_ARG);
+    bad_o = og;
+    memset(bad_o.track_model, 'x', sizeof bad_o.track_model); /* not terminated */
+    assert_int_equal(pf_detect(d, &gone, &bad_o, &none), PF_ERR_ARG);
     pf_detections_free(last);
 
     /* Bad arguments. */
@@ -830,9 +875,12 @@ static void test_tracking(void **state)
         ob.points[j][0] = 100 + 10 * j;
         ob.points[j][1] = 80 + 5 * j;
     }
-    assert_int_equal(pf_detect_options_track(d, &ob, 320, 240, 0.5, &o), PF_OK);
-    assert_int_equal(o.roi_x, 100 - 30);
-    assert_int_equal(o.roi_width, 60 + 2 * 30 + 1);
+    assert_int_equal(pf_detect_options_track(d, &ob, 320, 240, 0.1, &o), PF_OK);
+    assert_int_equal(o.roi_x, 100 - 24); /* 0.1 of the shorter side, 240 */
+    assert_int_equal(o.roi_width, 60 + 2 * 24 + 1);
+    assert_true(o.track_radius == 24);
+    assert_int_equal(pf_detect_options_track(d, &ob, 320, 240, 0, &o), PF_ERR_ARG);
+    assert_int_equal(pf_detect_options_track(d, &ob, 320, 240, 1.5, &o), PF_ERR_ARG);
     assert_int_equal(pf_detect_options_track(NULL, &ob, 320, 240, 0.5, &o), PF_ERR_NULL);
     assert_int_equal(pf_detect_options_track(d, NULL, 320, 240, 0.5, &o), PF_ERR_NULL);
     assert_int_equal(pf_detect_options_track(d, &ob, 320, 240, 0.5, NULL), PF_ERR_NULL);

@@ -200,6 +200,91 @@ static size_t brute_equals_fast(const pf_shape *shape, const pf_candidate *c, si
     return nb;
 }
 
+/* Masks of the model points each candidate may be (pf_search_params.allowed_points): the
+ * branch and bound finds what the brute force over the same masks finds and never breaks a
+ * mask. Half the instances take a tracker's masks (points near where a moved copy of the
+ * object put them), half random ones; masks of every point change nothing. */
+static void test_allowed_points(void **state)
+{
+    (void)state;
+    int restricted = 0;
+    for (size_t dim = 2; dim <= 3; dim++) {
+        pf_shape *shape;
+        pf_shape_desc d;
+        pf_search_params p;
+        cube_setup(dim, &shape, &d, &p);
+        for (int t = 0; t < 120; t++) {
+            size_t n = 5 + (size_t)(urand() * (double)(dim == 2 ? 5 : 4)); /* 5..9 or 5..8 */
+            pf_candidate c[16];
+            int truth[16];
+            uint32_t mask[16];
+            instance(&d, n, (int)(urand() * 3), 0.02, c, truth, t % 5 == 4);
+            if (t % 2 == 0) {
+                /* Where the last frame had each point: a true candidate's own place moved a
+                 * little; clutter anywhere. A candidate may be the points within the radius. */
+                double last[PF_MAX_PARTS][2];
+                for (size_t j = 0; j < d.n_points; j++) {
+                    last[j][0] = 640 * urand();
+                    last[j][1] = 480 * urand();
+                }
+                for (size_t k = 0; k < n; k++)
+                    if (truth[k] >= 0) {
+                        last[truth[k]][0] = c[k].x + 8 * nrand();
+                        last[truth[k]][1] = c[k].y + 8 * nrand();
+                    }
+                const double radius = 20 + 40 * urand();
+                for (size_t k = 0; k < n; k++) {
+                    mask[k] = 0;
+                    for (size_t j = 0; j < d.n_points; j++)
+                        if (hypot(c[k].x - last[j][0], c[k].y - last[j][1]) <= radius)
+                            mask[k] |= (uint32_t)1 << j;
+                }
+            } else {
+                for (size_t k = 0; k < n; k++)
+                    mask[k] = (uint32_t)(urand() * 128) | (urand() < 0.3 ? 0xffffff80u : 0);
+            }
+            p.threshold = t % 3 == 2 ? 5 + 10 * urand() : -INFINITY;
+            p.allowed_points = mask;
+            pf_detection brute[2], fast[2];
+            size_t nb = brute_equals_fast(shape, c, n, &p, brute, fast);
+            for (size_t k = 0; k < nb; k++)
+                for (size_t j = 0; j < d.n_points; j++) {
+                    ptrdiff_t ci = fast[k].candidate[j];
+                    if (ci >= 0)
+                        assert_true(mask[ci] >> j & 1);
+                }
+            /* Without the masks the optimum can only be as good or better. */
+            pf_detection free_det[2];
+            size_t nfree;
+            p.allowed_points = NULL;
+            p.exhaustive = 0;
+            assert_int_equal(pf_search(shape, c, n, &p, free_det, 1, &nfree, NULL), PF_OK);
+            if (nb > 0) {
+                assert_int_equal(nfree, 1);
+                assert_true(free_det[0].objective >= brute[0].objective - 1e-9);
+                restricted += free_det[0].objective > brute[0].objective + 1e-9;
+            }
+            /* Every point allowed: the same as no masks. */
+            for (size_t k = 0; k < n; k++)
+                mask[k] = UINT32_MAX;
+            p.allowed_points = mask;
+            pf_detection all[2];
+            size_t nall;
+            assert_int_equal(pf_search(shape, c, n, &p, all, 1, &nall, NULL), PF_OK);
+            assert_int_equal(nall, nfree);
+            if (nall > 0) {
+                assert_true(all[0].objective == free_det[0].objective);
+                assert_true(same_assignment(&all[0], &free_det[0], 7));
+            }
+            p.allowed_points = NULL;
+        }
+        pf_shape_free(shape);
+    }
+    /* The masks did restrict: some optima were out of bounds. */
+    assert_true(restricted > 20);
+    print_message("      %d of 240 instances lost their unmasked optimum\n", restricted);
+}
+
 /* The largest distance between two of a detection's observed candidates. */
 static double observed_span(const pf_detection *det)
 {
@@ -720,6 +805,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_fast_equals_brute_2d), cmocka_unit_test(test_fast_equals_brute_3d),
         cmocka_unit_test(test_part_types),
+        cmocka_unit_test(test_allowed_points),
         cmocka_unit_test(test_scale_range_and_accept),
         cmocka_unit_test(test_seed_candidates),
         cmocka_unit_test(test_accept_near),

@@ -114,10 +114,10 @@
        * searchRigidity, minEdgeSupport, refineRadius, heatmap (and the heatmap's colour range: heatmapRange [lo, hi],
        * default [-0.8, 1]); window {x, y, width, height}: candidates only there (the core's
        * roi_*). Video: track, an object of the last frame's result (same size frames), looks
-       * for it only near where it was, on its level (pf_detect_options_track; trackMargin,
-       * default the library's PF_TRACK_MARGIN, times its size on each side), many times faster
-       * than the whole frame; the caller decides when to look at the whole frame again. The
-       * result's window is where it looked.
+       * for each of its points only near where it was, on its level (pf_detect_options_track;
+       * trackMargin, how far a point may move, times the frame's shorter side: default the
+       * library's PF_TRACK_MARGIN, 0.12), many times faster than the whole frame; the caller
+       * decides when to look at the whole frame again. The result's window is where it looked.
        */
       detect(image, opts = {}) {
         const det = this._live();

@@ -4,7 +4,9 @@
 // pan. For each scene whose first frame's best detection is a cube (the PCK rule of
 // eval_detect: 5 of its visible corners within 0.1 x its box's larger side, any order), the
 // second frame detected whole and tracked from that detection; a detection of the second is
-// right by the same rule against the moved truth. One thread.
+// right by the same rule against the moved truth. And the cube gone: the same detection
+// tracked into the frame of another scene (seed + 100000), where any object reported that is
+// not one of that scene's cubes is a false track. One thread.
 //   eval_track [--model FILE] [--scenes N] [--shift D]...   (default 400 scenes, shifts 8, 16)
 #include <chrono>
 #include <cmath>
@@ -95,9 +97,9 @@ int main(int argc, char **argv)
     pf_synth_params_default(&sp);
     sp.width = SCENE_W;
     sp.height = SCENE_H;
-    std::vector<uint8_t> px(SCENE_W * SCENE_H * 3);
+    std::vector<uint8_t> px(SCENE_W * SCENE_H * 3), other(SCENE_W * SCENE_H * 3);
     std::vector<Tally> tally(shifts.size());
-    int found_first = 0;
+    int found_first = 0, gone_false = 0;
     for (int s = 0; s < scenes; s++) {
         pf_synth_truth truth;
         if (pf_synth_render(&sp, 800000 + (uint64_t)s, PF_RGB8, px.data(), SCENE_W * 3, &truth) != PF_OK)
@@ -114,6 +116,21 @@ int main(int argc, char **argv)
             continue;
         }
         found_first++;
+        {
+            pf_synth_truth other_truth;
+            if (pf_synth_render(&sp, 900000 + (uint64_t)s, PF_RGB8, other.data(), SCENE_W * 3, &other_truth) != PF_OK)
+                return 1;
+            pf_image_view gone{other.data() + ((size_t)ORIGIN_Y * SCENE_W + ORIGIN_X) * 3, FRAME_W, FRAME_H, SCENE_W * 3, PF_RGB8};
+            pf_detect_options o;
+            pf_detect_options_default(&o);
+            pf_detections *g;
+            if (pf_detect_options_track(det, &r0->objects[0], FRAME_W, FRAME_H, PF_TRACK_MARGIN, &o) != PF_OK ||
+                pf_detect(det, &gone, &o, &g) != PF_OK)
+                return 1;
+            for (size_t q = 0; q < g->n_objects; q++)
+                gone_false += !right(g->objects[q], other_truth, ORIGIN_X, ORIGIN_Y);
+            pf_detections_free(g);
+        }
         for (size_t k = 0; k < shifts.size(); k++) {
             const int x = ORIGIN_X + (s & 1 ? shifts[k] : -shifts[k]), y = ORIGIN_Y + (s & 2 ? shifts[k] : -shifts[k]);
             pf_image_view next = frame(x, y);
@@ -145,6 +162,7 @@ int main(int argc, char **argv)
     }
     printf("track.scenes %d\n", scenes);
     printf("track.first_frame_cubes %d\n", found_first);
+    printf("track.gone_false_tracks %d\n", gone_false);
     for (size_t k = 0; k < shifts.size(); k++) {
         const Tally &t = tally[k];
         const double n = t.followed ? t.followed : 1;
