@@ -586,7 +586,7 @@
       while (more()) {
         const k = ++started, image = grab();
         let result = await detectFrame(member, pool.length, image, follow.options());
-        // Lost: the same frame looked at whole at once (the tracked look cost a tenth of it).
+        // Lost: the same frame looked at whole at once (the tracked look cost a twentieth of it).
         if (result.tracked && result.objects.length === 0) result = await detectFrame(member, pool.length, image);
         follow.heard(result);
         if (done) done(result);
