@@ -1253,8 +1253,8 @@ PF_API void pf_detections_free(pf_detections *detections);
 /*
  * Video: options for looking again, in the next frame (width x height, as the last), for an
  * object pf_detect found in the last one: each of its points only near where it was, on the
- * pyramid level it was found on. margin (0 to 1; PF_TRACK_MARGIN measured best) is how far a
- * point may have moved, a fraction of the frame's shorter side. options (the caller's, e.g.
+ * pyramid level it was found on. margin (above 0, at most 1; PF_TRACK_MARGIN measured best)
+ * is how far a point may have moved, a fraction of the frame's shorter side. options (the caller's, e.g.
  * its defaults) get:
  *   - a window (roi_*): the object's points' box grown by that much each side, cut to the
  *     image; min_size = max_size = the object's level;

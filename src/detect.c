@@ -1521,8 +1521,8 @@ enum pf_status pf_detect_options_track(const pf_detector *d, const pf_object *pr
     options->min_size = options->max_size = size;
     /* Each point is looked for only near where it was, so the search sees few assignments:
      * every candidate may seed one, and the search's rigidity bar is the reported one, since
-     * what it weighs are readings of the same cube (make eval's eval_track: with 0.7, 0.74 of
-     * the cubes were followed, with 0.9, 0.91). */
+     * what it weighs are readings of the same cube (validation scenes, README "Video": with
+     * 0.7, 138 and 140 of 185 cubes followed at 8 and 16 px a frame; with 0.9, 169 and 153). */
     options->track_n_points = previous->n_points;
     memcpy(options->track_points, previous->points, previous->n_points * sizeof previous->points[0]);
     options->track_radius = grow;
@@ -1530,7 +1530,7 @@ enum pf_status pf_detect_options_track(const pf_detector *d, const pf_object *pr
     options->track_model[sizeof options->track_model - 1] = 0;
     options->search_rigidity = options->min_rigidity;
     /* A window holds the object and little else: 22 candidates, all of which may seed, found
-     * as many cubes as 38 in two thirds of the time (README, "Video"). */
+     * about as many cubes as 38 in two thirds of the time (README, "Video"). */
     const size_t total = options->max_candidates + options->extra_candidates;
     options->max_candidates = total < TRACK_CANDIDATES ? total : TRACK_CANDIDATES;
     options->extra_candidates = 0;

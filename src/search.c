@@ -2,7 +2,10 @@
  * The correspondence search: the assignment of candidates to model points with the largest
  * objective F = beta sum conf + mu (k - dim - 1) - chi2 / 2 (partfit.h), by brute force (the
  * definition) or by an exact branch and bound. The bounds below work with F less its constant
- * mu (m - dim - 1): an observed point adds its confidence, a missing one -mu.
+ * mu (m - dim - 1): an observed point adds its confidence, a missing one -mu. Which model
+ * points a candidate may be (its part type, the caller's allowed_points) is one mask a
+ * candidate; where every mask holds every point the search is "untyped" and takes the
+ * shortcuts of nested choices below.
  *
  * The branch and bound
  * --------------------
