@@ -635,29 +635,37 @@
    * and how many different results (candidates and objects) the frames gave (the same
    * picture: 1), and how many frames were tracked. With track, cubes are followed from frame
    * to frame as the webcam's are ("Follow the cube"); else every frame is detected whole. */
+  // pan > 0: a camera panning over the picture, each frame a crop of 7/8 of it moved pan frame
+  // pixels right (and 3/4 of that down) from the last, back and forth; frame k of the run is
+  // the k-th crop.
   async function benchmark(frames = 20, width = 320, height = 240, slots = Number(controls.slots.value),
-    track = false) {
+    track = false, pan = 0) {
     await ready;
     if (!state.source) throw new Error('no picture');
     const bitmap = await createImageBitmap(state.source.image);
     const g = new OffscreenCanvas(width, height).getContext('2d', {willReadFrequently: true});
-    const grab = () => {
-      g.drawImage(bitmap, 0, 0, width, height);
+    const crop = pan > 0 ? 0.875 : 1, cw = bitmap.width * crop, ch = bitmap.height * crop;
+    const slack = bitmap.width - cw, step = (pan * cw) / width;
+    const grabAt = (k) => {
+      let x = slack > 0 ? (k * step) % (2 * slack) : 0;
+      if (x > slack) x = 2 * slack - x;
+      g.drawImage(bitmap, x, (x * (bitmap.height - ch)) / (slack || 1), cw, ch, 0, 0, width, height);
       return g.getImageData(0, 0, width, height);
     };
     const pool = await framePoolReady(slots);
-    await Promise.all(pool.map((member) => detectFrame(member, pool.length, grab())));
-    let started = 0, roundTrips = 0, last = null, key = null, tracked = 0;
+    await Promise.all(pool.map((member) => detectFrame(member, pool.length, grabAt(0))));
+    let started = 0, roundTrips = 0, last = null, key = null, tracked = 0, found = 0;
     const results = new Set();
     const t0 = performance.now();
     await runFrames(pool.length, 'benchmark frames', {
-      grab: () => { started++; return grab(); },
+      grab: () => grabAt(started++),
       more: () => started < frames,
       wanted: () => true,
       track,
       done: (result) => {
         roundTrips += result.timings.roundTrip;
         tracked += result.tracked ? 1 : 0;
+        found += result.objects.length > 0 ? 1 : 0;
         key = JSON.stringify([result.candidates,
           result.objects.map((o) => [o.score.toFixed(3), o.points.map((p) => p.map((v) => v.toFixed(3)))])]);
         results.add(key);
@@ -668,7 +676,7 @@
     bitmap.close();
     return {fps: (1000 * frames) / ms, frames, slots: pool.length, msPerFrame: ms / frames,
       latencyMs: roundTrips / frames, distinctResults: results.size, resultKey: key,
-      objects: last.objects.length, tracked};
+      objects: last.objects.length, tracked, found};
   }
 
   window.partfitDemo = {ready, state, benchmark, randomScene, loadUrl, detectSource};

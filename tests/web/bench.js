@@ -7,7 +7,8 @@
  * module, which the page runs when served cross-origin isolated), then as the webcam sends them,
  * a frame a worker at once, one worker a core (wasm.browser_qvga_fps: the page's default);
  * last, on a rendered scene with a cube, the same with the cube followed from frame to frame
- * (wasm.browser_qvga_tracking_fps, the page's "Follow the cube") and without.
+ * (wasm.browser_qvga_tracking_fps, the page's "Follow the cube") and without, on a still
+ * frame and with the camera panning (wasm.browser_qvga_pan_*: the frames with a cube found).
  *   node tests/web/bench.js BUILD_DIR      (BUILD_DIR/web built; BENCH_RUNS, BENCH_FRAMES)
  */
 'use strict';
@@ -22,6 +23,7 @@ const web = path.join(build, 'web');
 const runs = Number(process.env.BENCH_RUNS || 5);
 const frames = Number(process.env.BENCH_FRAMES || 10);
 const K = Number(process.env.BENCH_K || 18);
+const PAN = 4; // px a frame, the panning video's
 const image = path.join(web, 'examples', 'scene_00000.png');
 const model = path.join(web, 'cube.pfd');
 
@@ -74,6 +76,7 @@ async function main() {
   // with the page's threads control at 1, then at its default (every thread the module has).
   const demo = await openDemo(web);
   let browser, browserMt, fps, fpsMt, fpsPool, pageThreads, fpsCube, fpsTrack, cubeScene;
+  let panScene, panWhole, panTrack;
   try {
     const setThreads = (n) => demo.page.evaluate((v) => {
       const el = document.getElementById('threads');
@@ -104,6 +107,18 @@ async function main() {
     if (cubeScene) {
       fpsCube = await demo.page.evaluate((n) => window.partfitDemo.benchmark(n, 320, 240), 2 * frames);
       fpsTrack = await demo.page.evaluate((n) => window.partfitDemo.benchmark(n, 320, 240, undefined, true), 2 * frames);
+    }
+    // The camera panning, PAN px a frame: the first scene whose cube its first frame shows, each
+    // run from that scene afresh (a run leaves its last frame as the page's picture).
+    panScene = await sceneWithCube(demo.page, 20, PAN);
+    const panned = async (track) => {
+      await demo.page.evaluate((s) => window.partfitDemo.randomScene(s), panScene.seed);
+      return demo.page.evaluate(([n, t, p]) => window.partfitDemo.benchmark(n, 320, 240, undefined, t, p),
+        [2 * frames, track, PAN]);
+    };
+    if (panScene) {
+      panWhole = await panned(false);
+      panTrack = await panned(true);
     }
   } finally {
     await demo.close();
@@ -136,6 +151,15 @@ async function main() {
     line('wasm.browser_qvga_tracked_frames', fpsTrack.tracked / fpsTrack.frames);
     line('wasm.browser_qvga_tracking_latency_ms', fpsTrack.latencyMs);
     line('wasm.tracking_speedup', fpsTrack.fps / fpsCube.fps);
+  }
+  if (panTrack) {
+    line('wasm.browser_qvga_pan_px', PAN);
+    line('wasm.browser_qvga_pan_seed', panScene.seed);
+    line('wasm.browser_qvga_pan_whole_found', panWhole.found / panWhole.frames);
+    line('wasm.browser_qvga_pan_whole_fps', panWhole.fps);
+    line('wasm.browser_qvga_pan_tracked_found', panTrack.found / panTrack.frames);
+    line('wasm.browser_qvga_pan_tracked_frames', panTrack.tracked / panTrack.frames);
+    line('wasm.browser_qvga_pan_tracking_fps', panTrack.fps);
   }
   line('wasm.module_kb', fs.statSync(path.join(build, 'wasm', 'partfit.wasm')).size / 1024);
   line('wasm.module_mt_kb', fs.statSync(path.join(build, 'wasm', 'partfit-mt.wasm')).size / 1024);

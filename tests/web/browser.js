@@ -68,11 +68,12 @@ async function openDemo(webDir, {timeout = 120000, isolated = true} = {}) {
 }
 
 // The first random scene (seeds 1 to last) whose cube the page finds in 320 x 240 frames, now
-// the page's picture: {seed, frame} with that frame's benchmark result, or null.
-async function sceneWithCube(page, last = 20) {
+// the page's picture: {seed, frame} with that frame's benchmark result, or null; with pan, in the
+// first frame of that pan (benchmark's).
+async function sceneWithCube(page, last = 20, pan = 0) {
   for (let seed = 1; seed <= last; seed++) {
     await page.evaluate((s) => window.partfitDemo.randomScene(s), seed);
-    const frame = await page.evaluate(() => window.partfitDemo.benchmark(1, 320, 240, 1));
+    const frame = await page.evaluate((p) => window.partfitDemo.benchmark(1, 320, 240, 1, false, p), pan);
     if (frame.objects > 0) return {seed, frame};
   }
   return null;

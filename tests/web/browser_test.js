@@ -140,6 +140,15 @@ test('the demo page detects, draws and reads files', {skip: !HAS_MODEL && `no de
       Math.min(...whole.map(([u, v]) => Math.hypot(x - u, y - v)))));
     assert.ok(moved < 3, `the followed cube's corners moved ${moved.toFixed(2)} px`);
 
+    // The camera panning 4 px a frame (the first scene whose first such frame shows a cube):
+    // the followed cube is found in every frame but at most one, nearly all by tracked looks.
+    const panScene = await sceneWithCube(page, 20, 4);
+    assert.ok(panScene, 'no random scene with a cube in its first panned frame');
+    await page.evaluate((seed) => window.partfitDemo.randomScene(seed), panScene.seed); // afresh
+    const panned = await page.evaluate(() => window.partfitDemo.benchmark(12, 320, 240, 1, true, 4));
+    assert.ok(panned.found >= 11, `the panned cube found in only ${panned.found} of 12 frames`);
+    assert.ok(panned.tracked >= 9, `only ${panned.tracked} of 12 panned frames tracked`);
+
     // Back to the first example for the screenshot, the heatmap at its default opacity.
     await detectionAfter(page, () => page.click('.examples button:first-child'));
     await page.screenshot({path: path.join(BUILD, 'web-test.png')});
