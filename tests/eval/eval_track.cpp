@@ -7,7 +7,8 @@
 // right by the same rule against the moved truth. And the cube gone: the same detection
 // tracked into the frame of another scene (seed + 100000), where any object reported that is
 // not one of that scene's cubes is a false track. One thread.
-//   eval_track [--model FILE] [--scenes N] [--shift D]...   (default 400 scenes, shifts 8, 16)
+//   eval_track [--model FILE] [--scenes N] [--shift D]...   (default 400 scenes, shifts 4, 8,
+//   16 and 24: the last beyond PF_TRACK_MARGIN's 29 px)
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -82,7 +83,7 @@ int main(int argc, char **argv)
         }
     }
     if (shifts.empty())
-        shifts = {8, 16};
+        shifts = {4, 8, 16, 24};
     for (int d : shifts)
         if (d < 0 || d > ORIGIN_Y) {
             fprintf(stderr, "eval_track: shifts from 0 to %d\n", ORIGIN_Y);
