@@ -633,11 +633,11 @@
    * webcam's by default), the result drawn. Each worker detects one frame first,
    * untimed (a new worker's first call also compiles). Also: the mean round trip of a frame,
    * and how many different results (candidates and objects) the frames gave (the same
-   * picture: 1), and how many frames were tracked. With track, cubes are followed from frame
-   * to frame as the webcam's are ("Follow the cube"); else every frame is detected whole. */
-  // pan > 0: a camera panning over the picture, each frame a crop of 7/8 of it moved pan frame
-  // pixels right (and 3/4 of that down) from the last, back and forth; frame k of the run is
-  // the k-th crop.
+   * picture: 1), how many frames were tracked and how many found a cube. With track, cubes
+   * are followed from frame to frame as the webcam's are ("Follow the cube"); else every frame
+   * is detected whole. With pan > 0 a camera pans over the picture: each frame is a crop of
+   * 7/8 of it, moved pan frame pixels right (and 3/4 of that down) from the last, back and
+   * forth. */
   async function benchmark(frames = 20, width = 320, height = 240, slots = Number(controls.slots.value),
     track = false, pan = 0) {
     await ready;

@@ -67,9 +67,10 @@ async function openDemo(webDir, {timeout = 120000, isolated = true} = {}) {
   return {page, url, errors, close};
 }
 
-// The first random scene (seeds 1 to last) whose cube the page finds in 320 x 240 frames, now
-// the page's picture: {seed, frame} with that frame's benchmark result, or null; with pan, in the
-// first frame of that pan (benchmark's).
+// The first random scene (seeds 1 to last) whose cube the page finds in a 320 x 240 frame of
+// it (with pan, the first frame of that pan, benchmark's): {seed, frame} with that frame's
+// benchmark result, or null. The page's picture is then that frame; randomScene(seed) brings
+// the scene back.
 async function sceneWithCube(page, last = 20, pan = 0) {
   for (let seed = 1; seed <= last; seed++) {
     await page.evaluate((s) => window.partfitDemo.randomScene(s), seed);
