@@ -14,6 +14,9 @@
 #include "partfit.h"
 #include "svm.h" /* the SVMs' q16 variant */
 
+#define TEST_RNG_SEED 0x6a09e667f3bcc909ull
+#include "rand.h"
+
 #define DEFAULT_MODEL "models/cube.pfd"
 
 static char *read_all(const char *path, size_t *size)
@@ -901,6 +904,38 @@ static void test_tracking(void **state)
     for (int j = 0; j < 7; j++)
         bad.points[j][0] += 1000; /* wholly right of the frame */
     assert_int_equal(pf_detect_options_track(d, &bad, 320, 240, 0.5, &o), PF_ERR_ARG);
+
+    /* Hostile objects: random point counts (up to one too many), places (some far off the
+     * frame, some not finite), level sizes and margins. The helper answers PF_OK or
+     * PF_ERR_ARG, and with the options it accepts pf_detect runs and reports whole objects. */
+    pf_image_view small = {px, 96, 72, W * 3, PF_RGB8};
+    int accepted = 0;
+    for (int t = 0; t < 200; t++) {
+        pf_object h;
+        memset(&h, 0, sizeof h);
+        h.n_points = (size_t)(urand() * (PF_MAX_PARTS + 2));
+        h.level_size = urand() < 0.1 ? -1 : urand() < 0.1 ? NAN : 5 + 300 * urand();
+        for (size_t j = 0; j < PF_MAX_PARTS; j++)
+            for (int k = 0; k < 2; k++) {
+                double u = urand();
+                h.points[j][k] = u < 0.003 ? NAN : u < 0.006 ? INFINITY : u < 0.01 ? 1e9 : -150 + 400 * urand();
+            }
+        double u = urand(), margin = u < 0.05 ? -0.1 : u < 0.1 ? 2 : u < 0.15 ? 0 : 0.01 + urand();
+        pf_detect_options ho;
+        pf_detect_options_default(&ho);
+        enum pf_status hs = pf_detect_options_track(d, &h, 96, 72, margin, &ho);
+        assert_true(hs == PF_OK || hs == PF_ERR_ARG);
+        if (hs != PF_OK)
+            continue;
+        accepted++;
+        assert_true(ho.roi_x + ho.roi_width <= 96 && ho.roi_y + ho.roi_height <= 72 && ho.roi_width > 0);
+        pf_detections *hr;
+        assert_int_equal(pf_detect(d, &small, &ho, &hr), PF_OK);
+        check_objects(hr, 96, 72);
+        pf_detections_free(hr);
+    }
+    print_message("      %d of 200 hostile objects accepted and detected with\n", accepted);
+    assert_true(accepted >= 50);
     free(px);
     pf_detector_free(d);
 }
