@@ -955,6 +955,13 @@ static void refine_detection(const pf_image *gx, const pf_image *gy, double radi
         }
 }
 
+/* Pixel u of a level's part that starts at level pixel origin is image pixel
+ * (u + origin + 0.5) / scale - 0.5 (level = image x scale). */
+static double level_to_image(double u, double origin, double scale)
+{
+    return (u + origin + 0.5) / scale - 0.5;
+}
+
 /* A search detection on a level (or its part from level pixel ox, oy on), as an object in
  * image pixels. */
 static void to_object(const pf_detection *det, const pf_shape *shape, double scale, double ox,
@@ -970,17 +977,17 @@ static void to_object(const pf_detection *det, const pf_shape *shape, double sca
     o->n_points = desc.n_points;
     o->level_scale = scale;
     o->rigidity = rigid;
-    /* Level pixel u maps to image pixel (u + 0.5) / scale - 0.5: an affine map too. */
+    /* Points go through level_to_image, an affine map, and so does the map. */
     for (size_t j = 0; j < desc.n_points; j++) {
         o->observed[j] = det->candidate[j] >= 0;
-        o->points[j][0] = (det->points[j][0] + ox + 0.5) / scale - 0.5;
-        o->points[j][1] = (det->points[j][1] + oy + 0.5) / scale - 0.5;
+        o->points[j][0] = level_to_image(det->points[j][0], ox, scale);
+        o->points[j][1] = level_to_image(det->points[j][1], oy, scale);
     }
     o->map_cols = desc.dim + 1;
     for (int r = 0; r < 2; r++) {
         for (size_t c = 0; c < desc.dim; c++)
             o->map[r][c] = det->fit.affine.map[r][c] / scale;
-        o->map[r][desc.dim] = (det->fit.affine.map[r][desc.dim] + (r ? oy : ox) + 0.5) / scale - 0.5;
+        o->map[r][desc.dim] = level_to_image(det->fit.affine.map[r][desc.dim], r ? oy : ox, scale);
     }
 }
 
@@ -1249,8 +1256,8 @@ static void track_masks(const pf_detect_options *o, const level_job *job, const 
 {
     const double r2 = o->track_radius * o->track_radius;
     for (size_t i = 0; i < n; i++) {
-        const double x = (c[i].x + (double)job->cx + 0.5) / job->scale - 0.5;
-        const double y = (c[i].y + (double)job->cy + 0.5) / job->scale - 0.5;
+        const double x = level_to_image(c[i].x, (double)job->cx, job->scale);
+        const double y = level_to_image(c[i].y, (double)job->cy, job->scale);
         masks[i] = 0;
         for (size_t j = 0; j < o->track_n_points; j++) {
             const double dx = x - o->track_points[j][0], dy = y - o->track_points[j][1];
@@ -1377,8 +1384,8 @@ static void run_level(const level_inputs *in, level_job *job)
     }
     /* The caller gets every level's candidates, in image pixels. */
     for (size_t i = 0; i < n_cand; i++) {
-        job->cand[i].x = (job->cand[i].x + (double)job->cx + 0.5) / scale - 0.5;
-        job->cand[i].y = (job->cand[i].y + (double)job->cy + 0.5) / scale - 0.5;
+        job->cand[i].x = level_to_image(job->cand[i].x, (double)job->cx, scale);
+        job->cand[i].y = level_to_image(job->cand[i].y, (double)job->cy, scale);
     }
     job->n_cand = st == PF_OK ? n_cand : 0;
     if (!options->keep_heatmap) { /* not kept to the merge: the levels' memory stays one's */
