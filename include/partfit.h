@@ -1194,8 +1194,11 @@ typedef struct pf_detect_options {
                                    points (and of track_model's name, unless "") looks for
                                    each point only within track_radius pixels of its place in
                                    track_points, the object's points (pf_search_params'
-                                   allowed_points), and reports what scores at least
-                                   track_threshold where that is below threshold. Default 0 */
+                                   allowed_points), reports what scores at least
+                                   track_threshold where that is below threshold, and
+                                   searches with min_rigidity as its rigidity bar. Other
+                                   shape models of the bundle keep the options' rules.
+                                   Default 0 */
     double track_points[PF_MAX_PARTS][2];
     double track_radius;
     double track_threshold;     /* default PF_TRACK_THRESHOLD */
@@ -1261,8 +1264,9 @@ PF_API void pf_detections_free(pf_detections *detections);
  *   - the object's points and that radius (track_*): its model point j may only be a
  *     candidate within the radius of where point j was, so the search weighs readings of the
  *     same object only; it then reports what scores track_threshold (PF_TRACK_THRESHOLD,
- *     against the bundle's 10) and what is rigid enough for min_rigidity, and its own rigidity
- *     bar (search_rigidity) is min_rigidity;
+ *     against the bundle's 10) and what is rigid enough for min_rigidity, and its search's
+ *     rigidity bar is min_rigidity (not search_rigidity; other shape models of a bundle
+ *     keep the options' threshold and bar);
  *   - 22 candidates at most, all of which may seed an object (max_candidates, and
  *     extra_candidates 0).
  * Everything else stays. One level of a window costs a fraction of the whole pyramid (make

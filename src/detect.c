@@ -1344,14 +1344,20 @@ static void run_level(const level_inputs *in, level_job *job)
          * level's corners claims them, and when it is not rigid enough to report, those
          * corners are not a cube; a bar as high inside the search would look further, among
          * less likely fits of the same corners, and find mostly chance ones. */
+        /* A followed object's points are held near where they were, so a fit of them that
+         * is not rigid enough to report is not worth claiming them with: its search bar is
+         * the reported one (validation scenes, README "Video": with 0.7, 138 and 140 of 185
+         * cubes followed at 8 and 16 px a frame; with 0.9, 169 and 153). */
+        const int followed = tracks(options, d->shapes[s]);
         level_check lc;
         level_check_init(&lc, d->shapes[s], d->train_size,
-                         fmin(options->search_rigidity, options->min_rigidity), gx, gy,
-                         grad_mean, options->min_edge_support);
+                         followed ? options->min_rigidity
+                                  : fmin(options->search_rigidity, options->min_rigidity),
+                         gx, gy, grad_mean, options->min_edge_support);
         sp.accept = level_accepts;
         sp.accept_near = level_accepts_near;
         sp.accept_user = &lc;
-        if (tracks(options, d->shapes[s])) {
+        if (followed) {
             if (!masks && !(masks = malloc((n_cand ? n_cand : 1) * sizeof *masks))) {
                 st = PF_ERR_NOMEM;
                 break;
@@ -1526,16 +1532,13 @@ enum pf_status pf_detect_options_track(const pf_detector *d, const pf_object *pr
     options->roi_width = (size_t)(x1 - x0) + 1;
     options->roi_height = (size_t)(y1 - y0) + 1;
     options->min_size = options->max_size = size;
-    /* Each point is looked for only near where it was, so the search sees few assignments:
-     * every candidate may seed one, and the search's rigidity bar is the reported one, since
-     * what it weighs are readings of the same cube (validation scenes, README "Video": with
-     * 0.7, 138 and 140 of 185 cubes followed at 8 and 16 px a frame; with 0.9, 169 and 153). */
+    /* Each point is looked for only near where it was (run_level: its masks, threshold and
+     * rigidity bar), so the search sees few assignments and every candidate may seed one. */
     options->track_n_points = previous->n_points;
     memcpy(options->track_points, previous->points, previous->n_points * sizeof previous->points[0]);
     options->track_radius = grow;
     memcpy(options->track_model, previous->model, sizeof options->track_model);
     options->track_model[sizeof options->track_model - 1] = 0;
-    options->search_rigidity = options->min_rigidity;
     /* A window holds the object and little else: 22 candidates, all of which may seed, found
      * about as many cubes as 38 in two thirds of the time (README, "Video"). */
     const size_t total = options->max_candidates + options->extra_candidates;

@@ -790,7 +790,12 @@ static void test_tracking(void **state)
         assert_true(o.roi_width > 0 && o.roi_x + o.roi_width <= 320 && o.roi_y + o.roi_height <= 240);
         assert_true(o.min_size == o.max_size && o.max_candidates <= 22 && o.extra_candidates == 0);
         assert_int_equal(o.track_n_points, 7);
-        assert_true(o.track_radius == PF_TRACK_MARGIN * 240 && o.search_rigidity == o.min_rigidity);
+        /* The followed model's rigidity bar is set inside the detector, not on the options
+         * (a bundle's other models keep theirs). */
+        pf_detect_options defaults;
+        pf_detect_options_default(&defaults);
+        assert_true(o.track_radius == PF_TRACK_MARGIN * 240 &&
+                    o.search_rigidity == defaults.search_rigidity);
         assert_true(memcmp(o.track_points, last->objects[0].points, 7 * sizeof o.track_points[0]) == 0);
         for (size_t j = 0; j < 7; j++) {
             double x = last->objects[0].points[j][0], y = last->objects[0].points[j][1];
@@ -803,6 +808,20 @@ static void test_tracking(void **state)
         assert_int_equal(r->n_levels, 1);
         track_ms += r->timing.total_ms;
         check_objects(r, 320, 240);
+        {   /* One model, followed: its bar was min_rigidity already, so setting it changes
+             * nothing. */
+            pf_detect_options same = o;
+            same.search_rigidity = same.min_rigidity;
+            pf_detections *r2;
+            assert_int_equal(pf_detect(d, &f, &same, &r2), PF_OK);
+            assert_int_equal(r2->n_objects, r->n_objects);
+            for (size_t k = 0; k < r->n_objects; k++) {
+                assert_true(r2->objects[k].score == r->objects[k].score);
+                assert_memory_equal(r2->objects[k].points, r->objects[k].points,
+                                    sizeof r->objects[k].points);
+            }
+            pf_detections_free(r2);
+        }
         pf_synth_object moved = truth.objects[0];
         for (int j = 0; j < 7; j++) {
             moved.corners[j][0] -= (double)ox;
