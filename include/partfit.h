@@ -1283,6 +1283,62 @@ PF_API enum pf_status pf_detect_options_track(const pf_detector *detector,
                                               size_t height, double margin,
                                               pf_detect_options *options);
 
+/*
+ * Video, the whole policy: a tracker follows the best object of a video's frames.
+ *   - A frame after one with an object looks for it as pf_detect_options_track() does,
+ *     around where its points should be now: where they were (or, with predict, moved on by
+ *     the shift they made between the two frames before, when it was followed between them).
+ *   - When that look finds nothing, it looks once more around where the points were, farther
+ *     (retry_scale; a motion that started or turned), then at the whole frame.
+ *   - Every refresh-th frame is looked at whole, for other objects; when that finds nothing
+ *     the object followed is looked for as above.
+ *   - A frame of another size than the last starts again from the whole frame.
+ * pf_tracker_detect() gives the detections of the look that found something (else of the
+ * last look), as pf_detect does; options are the caller's (NULL: the defaults), the
+ * following's fields set by the tracker. The detector must outlive the tracker, which is one
+ * video's: one thread at a time. On an error nothing changes, *out is NULL.
+ */
+typedef struct pf_tracker pf_tracker;
+
+typedef struct pf_tracker_options {
+    double margin;              /* how far a point may move (pf_detect_options_track); default
+                                   PF_TRACK_MARGIN */
+    double retry_scale;         /* the second look's margin, around the last place, is this
+                                   times margin (at most 1; none where that is not above
+                                   margin): 0 for no second look, else above 1; default 2 */
+    int predict;                /* 1: the motion of the frame before is predicted to go on;
+                                   0 (default): points are looked for around where they were
+                                   (make eval's panned videos: no more cubes kept with it) */
+    size_t refresh;             /* a look at the whole frame every refresh frames at least
+                                   (0: only when the object is lost); default 15 */
+} pf_tracker_options;
+
+enum pf_look { PF_LOOK_WHOLE = 0, PF_LOOK_TRACKED, PF_LOOK_RETRIED };
+
+typedef struct pf_tracker_stats {
+    size_t frames;              /* frames detected */
+    size_t whole_looks, tracked_looks, retried_looks; /* looks of each kind, over all frames */
+    enum pf_look last_look;     /* which look the last frame's detections come from, and */
+    size_t roi_x, roi_y, roi_width, roi_height; /* its window (pf_detect_options' roi_*; a
+                                   whole look's are the caller's options') */
+} pf_tracker_stats;
+
+PF_API void pf_tracker_options_default(pf_tracker_options *options);
+/* PF_ERR_ARG for options out of range (NaN among them). */
+PF_API enum pf_status pf_tracker_new(const pf_detector *detector,
+                                     const pf_tracker_options *options, pf_tracker **out);
+PF_API void pf_tracker_free(pf_tracker *tracker);
+/* Forgets the object followed (a cut in the video): the next frame is looked at whole. */
+PF_API void pf_tracker_reset(pf_tracker *tracker);
+/* Follows this object, found in a frame of width x height (pf_detect's, or the caller's own
+ * choice among its objects), from the next frame on; PF_ERR_ARG (the tracker unchanged) for an
+ * object pf_detect_options_track() refuses. */
+PF_API enum pf_status pf_tracker_follow(pf_tracker *tracker, const pf_object *object,
+                                        size_t width, size_t height);
+PF_API enum pf_status pf_tracker_detect(pf_tracker *tracker, const pf_image_view *frame,
+                                        const pf_detect_options *options, pf_detections **out);
+PF_API void pf_tracker_get_stats(const pf_tracker *tracker, pf_tracker_stats *stats);
+
 /* What pf_detect finds on one level, for tools that look at a level of their own (training,
  * evaluation): the heatmap of a level image (pf_intensity's, resized) by the detector's corner
  * SVM (its cascade unless options->cascade is 0) and the n strongest candidates in it, in

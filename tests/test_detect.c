@@ -1066,6 +1066,206 @@ static pf_detector *with_reranker(const pf_detector *base, const pf_svm_model *r
 }
 
 /* A bundle with a re-ranker: round trip, checks, and what it does to the candidates. */
+/* pf_tracker on a pan faster than the margin: 24 px right and 18 down a frame (30 px, beyond
+ * PF_TRACK_MARGIN's 28.8 at 320 x 240). A look where the cube was finds nothing; the
+ * tracker's second look, twice as far, finds it; predicting, the motion keeps it in the first
+ * look from the second frame on. */
+static void test_tracker(void **state)
+{
+    (void)state;
+    pf_detector *d = load_default();
+    enum { FRAMES = 5, VX = 24, VY = 18, W = 320 + VX * (FRAMES - 1), H = 240 + VY * (FRAMES - 1) };
+    pf_synth_params sp;
+    pf_synth_params_default(&sp);
+    sp.width = W;
+    sp.height = H;
+    sp.max_cubes = 1;
+    sp.p_empty = sp.p_cut = sp.p_impossible = 0;
+    uint8_t *px = malloc((size_t)W * H * 3);
+    assert_non_null(px);
+    pf_synth_truth truth;
+    /* A scene whose cube pf_detect finds in every frame of the pan, detected whole (so that a
+     * look at the whole frame would do as well: what differs is the looks). From 811000 on
+     * the first is 811055; the search starts near it to save time. */
+    pf_detections *first = NULL;
+    uint64_t seed = 811050;
+    for (; seed < 811100 && !first; seed++) {
+        assert_int_equal(pf_synth_render(&sp, seed, PF_RGB8, px, W * 3, &truth), PF_OK);
+        int all = 1;
+        for (int t = 0; t < FRAMES && all; t++) {
+            pf_image_view f = {px + ((size_t)(t * VY) * W + (size_t)(t * VX)) * 3, 320, 240, W * 3, PF_RGB8};
+            pf_synth_object moved = truth.objects[0];
+            for (int j = 0; j < 7; j++) {
+                moved.corners[j][0] -= t * VX;
+                moved.corners[j][1] -= t * VY;
+            }
+            pf_detections *r;
+            assert_int_equal(pf_detect(d, &f, NULL, &r), PF_OK);
+            all = r->n_objects > 0 && corner_error(&r->objects[0], &moved) < 0.1 * truth.objects[0].size;
+            if (all && t == 0)
+                first = r;
+            else
+                pf_detections_free(r);
+        }
+        if (!all) {
+            pf_detections_free(first);
+            first = NULL;
+        }
+    }
+    assert_non_null(first);
+
+    /* The tracker with no second look, then the default (a second look), then predicting. */
+    for (int policy = 0; policy < 3; policy++) {
+        pf_tracker_options to;
+        pf_tracker_options_default(&to);
+        assert_int_equal(to.predict, 0);
+        if (policy == 0)
+            to.retry_scale = 0;
+        if (policy == 2)
+            to.predict = 1;
+        pf_tracker *tr;
+        assert_int_equal(pf_tracker_new(d, &to, &tr), PF_OK);
+        assert_int_equal(pf_tracker_follow(tr, &first->objects[0], 320, 240), PF_OK);
+        pf_object last = first->objects[0];
+        int right = 0, tracked_frames = 0;
+        for (int t = 1; t < FRAMES; t++) {
+            pf_image_view f = {px + ((size_t)(t * VY) * W + (size_t)(t * VX)) * 3, 320, 240, W * 3, PF_RGB8};
+            pf_synth_object moved = truth.objects[0];
+            for (int j = 0; j < 7; j++) {
+                moved.corners[j][0] -= t * VX;
+                moved.corners[j][1] -= t * VY;
+            }
+            pf_detections *r;
+            assert_int_equal(pf_tracker_detect(tr, &f, NULL, &r), PF_OK);
+            check_objects(r, 320, 240);
+            pf_tracker_stats st;
+            pf_tracker_get_stats(tr, &st);
+            assert_int_equal(st.frames, (size_t)t);
+            if (r->n_objects > 0 && corner_error(&r->objects[0], &moved) < 0.1 * truth.objects[0].size)
+                right++;
+            if (st.last_look != PF_LOOK_WHOLE) {
+                /* Followed: the points keep their order, each moved by the pan. */
+                tracked_frames++;
+                for (size_t j = 0; j < 7; j++)
+                    if (r->objects[0].observed[j])
+                        assert_true(hypot(r->objects[0].points[j][0] - last.points[j][0] + VX,
+                                          r->objects[0].points[j][1] - last.points[j][1] + VY) <
+                                    0.1 * truth.objects[0].size);
+            }
+            if (r->n_objects > 0)
+                last = r->objects[0];
+            pf_detections_free(r);
+        }
+        pf_tracker_stats st;
+        pf_tracker_get_stats(tr, &st);
+        print_message("tracker (%s), seed %llu, 24 + 18 px a frame: %d of %d frames right, %zu whole, "
+                      "%zu tracked and %zu second looks\n",
+                      policy == 0 ? "no second look" : policy == 1 ? "default" : "predicting",
+                      (unsigned long long)(seed - 1), right, FRAMES - 1, st.whole_looks,
+                      st.tracked_looks, st.retried_looks);
+        if (policy == 0) {
+            /* Beyond the margin every look near the last place is empty: the whole frame each
+             * time (which finds the cube, as chosen). */
+            assert_int_equal(tracked_frames, 0);
+            assert_int_equal(st.whole_looks, FRAMES - 1);
+            assert_int_equal(right, FRAMES - 1);
+        } else {
+            /* Never the whole frame: a second look each time, or, predicting, only the first
+             * time (the motion not known yet), then the predicted look. */
+            assert_int_equal(right, FRAMES - 1);
+            assert_int_equal(tracked_frames, FRAMES - 1);
+            assert_int_equal(st.whole_looks, 0);
+            assert_int_equal(st.tracked_looks, FRAMES - 1);
+            assert_int_equal(st.retried_looks, policy == 1 ? FRAMES - 1 : 1);
+            assert_true(st.last_look == (policy == 1 ? PF_LOOK_RETRIED : PF_LOOK_TRACKED));
+        }
+        if (policy == 1) {
+            /* An error changes nothing; a frame of another size, then a reset, look whole. */
+            pf_image_view bad = {NULL, 320, 240, W * 3, PF_RGB8};
+            pf_detections *r = first;
+            assert_int_not_equal(pf_tracker_detect(tr, &bad, NULL, &r), PF_OK);
+            assert_null(r);
+            pf_tracker_stats same;
+            pf_tracker_get_stats(tr, &same);
+            assert_memory_equal(&same, &st, sizeof st);
+            pf_image_view other = {px, 300, 240, W * 3, PF_RGB8};
+            assert_int_equal(pf_tracker_detect(tr, &other, NULL, &r), PF_OK);
+            pf_detections_free(r);
+            pf_tracker_get_stats(tr, &same);
+            assert_true(same.last_look == PF_LOOK_WHOLE && same.whole_looks == 1 &&
+                        same.tracked_looks == st.tracked_looks);
+            pf_tracker_reset(tr);
+            pf_image_view f0 = {px, 300, 240, W * 3, PF_RGB8};
+            assert_int_equal(pf_tracker_detect(tr, &f0, NULL, &r), PF_OK);
+            pf_detections_free(r);
+            pf_tracker_get_stats(tr, &same);
+            assert_true(same.whole_looks == 2 && same.tracked_looks == st.tracked_looks);
+        }
+        pf_tracker_free(tr);
+    }
+
+    /* refresh: the whole frame every 2nd frame at least, while following a still cube. */
+    {
+        pf_tracker_options to;
+        pf_tracker_options_default(&to);
+        to.refresh = 2;
+        pf_tracker *tr;
+        assert_int_equal(pf_tracker_new(d, &to, &tr), PF_OK);
+        pf_image_view f = {px, 320, 240, W * 3, PF_RGB8};
+        for (int t = 0; t < 6; t++) {
+            pf_detections *r;
+            assert_int_equal(pf_tracker_detect(tr, &f, NULL, &r), PF_OK);
+            assert_true(r->n_objects > 0);
+            pf_detections_free(r);
+        }
+        pf_tracker_stats st;
+        pf_tracker_get_stats(tr, &st);
+        assert_int_equal(st.whole_looks, 3);
+        assert_int_equal(st.tracked_looks, 3);
+        pf_tracker_free(tr);
+    }
+
+    /* Bad arguments. */
+    pf_tracker *tr = (pf_tracker *)1;
+    pf_tracker_options to;
+    pf_tracker_options_default(&to);
+    assert_int_equal(pf_tracker_new(NULL, &to, &tr), PF_ERR_NULL);
+    assert_null(tr);
+    assert_int_equal(pf_tracker_new(d, &to, NULL), PF_ERR_NULL);
+    const double margins[][2] = {{0, 0}, {NAN, 0}, {1.5, 0}, {0.2, 0.5}, {0.2, 1}, {0.2, NAN}, {0.2, -2}, {0.2, INFINITY}};
+    for (size_t k = 0; k < sizeof margins / sizeof margins[0]; k++) {
+        pf_tracker_options b = to;
+        b.margin = margins[k][0];
+        b.retry_scale = margins[k][1];
+        assert_int_equal(pf_tracker_new(d, &b, &tr), PF_ERR_ARG);
+        assert_null(tr);
+    }
+    pf_tracker_options b = to;
+    b.predict = 2;
+    assert_int_equal(pf_tracker_new(d, &b, &tr), PF_ERR_ARG);
+    assert_int_equal(pf_tracker_new(d, NULL, &tr), PF_OK);
+    pf_object ob = first->objects[0];
+    ob.points[3][1] = NAN;
+    assert_int_equal(pf_tracker_follow(tr, &ob, 320, 240), PF_ERR_ARG);
+    assert_int_equal(pf_tracker_follow(tr, NULL, 320, 240), PF_ERR_NULL);
+    assert_int_equal(pf_tracker_follow(tr, &first->objects[0], 0, 240), PF_ERR_SIZE);
+    pf_detections *r = first;
+    assert_int_equal(pf_tracker_detect(tr, NULL, NULL, &r), PF_ERR_NULL);
+    assert_null(r);
+    assert_int_equal(pf_tracker_detect(NULL, NULL, NULL, &r), PF_ERR_NULL);
+    assert_int_equal(pf_tracker_detect(tr, NULL, NULL, NULL), PF_ERR_NULL);
+    pf_tracker_stats st;
+    pf_tracker_get_stats(tr, &st);
+    assert_int_equal(st.frames, 0); /* refused follows changed nothing */
+    pf_tracker_free(tr);
+    pf_tracker_free(NULL);
+    pf_tracker_reset(NULL);
+    pf_tracker_get_stats(NULL, &st);
+    pf_detections_free(first);
+    free(px);
+    pf_detector_free(d);
+}
+
 static void test_reranker(void **state)
 {
     (void)state;
@@ -1425,6 +1625,7 @@ int main(void)
         cmocka_unit_test(test_level_candidates),
         cmocka_unit_test(test_detect_window),
         cmocka_unit_test(test_tracking),
+        cmocka_unit_test(test_tracker),
         cmocka_unit_test(test_reranker),
         cmocka_unit_test(test_part_types),
         cmocka_unit_test(test_detect_bad_input),

@@ -159,9 +159,10 @@ static void set_flag(int *field, double v)
 /* Runs pf_detect on RGBA pixels (width * 4 bytes a row) with the options in opts[OPT_COUNT].
  * The threshold's default is NaN (the bundle's), so a NaN there changes nothing either.
  * With n_track > 0, looks for an object of the last frame (its n_track points, x then y, and
- * the size its level was made for) as pf_detect_options_track() says, within margin (NaN:
- * PF_TRACK_MARGIN). window_out (4 doubles, may be NULL) gets the window looked in: x, y,
- * width, height. */
+ * the size its level was made for) as a pf_tracker following it does, within margin (NaN:
+ * PF_TRACK_MARGIN): near where it was, then farther, then the whole frame. window_out (5
+ * doubles, may be NULL) gets the window of the look that gave the result (x, y, width,
+ * height) and which look it was (enum pf_look). */
 EXPORT int pfw_detect(const pf_detector *detector, const uint8_t *rgba, size_t width,
                       size_t height, const double *opts, const double *track_points,
                       size_t n_track, double track_size, double margin, double *window_out,
@@ -203,6 +204,12 @@ EXPORT int pfw_detect(const pf_detector *detector, const uint8_t *rgba, size_t w
     set_count(&o.roi_height, opts[OPT_roi_height], SIZE_MAX);
     if (o.threads > MAX_THREADS && o.threads <= 64)
         o.threads = MAX_THREADS; /* the same result on fewer threads */
+    size_t stride = width * 4;
+    if (width != 0 && stride / 4 != width)
+        return PF_ERR_SIZE;
+    pf_image_view view = {rgba, width, height, stride, PF_RGBA8};
+    double look = PF_LOOK_WHOLE;
+    enum pf_status st;
     if (n_track > 0) {
         if (n_track > PF_MAX_PARTS)
             return PF_ERR_ARG;
@@ -214,23 +221,40 @@ EXPORT int pfw_detect(const pf_detector *detector, const uint8_t *rgba, size_t w
             last.points[j][0] = track_points[2 * j];
             last.points[j][1] = track_points[2 * j + 1];
         }
-        enum pf_status st = pf_detect_options_track(detector, &last, width, height,
-                                                    isnan(margin) ? PF_TRACK_MARGIN : margin, &o);
+        /* One frame of a tracker's: the page's frames go to a pool of workers, so each call
+         * stands alone (no motion to predict; the page decides when to refresh). */
+        pf_tracker_options to;
+        pf_tracker_options_default(&to);
+        to.margin = isnan(margin) ? PF_TRACK_MARGIN : margin;
+        to.predict = 0;
+        to.refresh = 0;
+        pf_tracker *tracker;
+        st = pf_tracker_new(detector, &to, &tracker);
         if (st != PF_OK)
             return st;
+        st = pf_tracker_follow(tracker, &last, width, height);
+        if (st == PF_OK)
+            st = pf_tracker_detect(tracker, &view, &o, out);
+        pf_tracker_stats ts;
+        pf_tracker_get_stats(tracker, &ts);
+        pf_tracker_free(tracker);
+        o.roi_x = ts.roi_x;
+        o.roi_y = ts.roi_y;
+        o.roi_width = ts.roi_width;
+        o.roi_height = ts.roi_height;
+        look = (double)ts.last_look;
+    } else {
+        st = pf_detect(detector, &view, &o, out);
     }
-    if (window_out) {
+    if (window_out && st == PF_OK) {
         int whole = o.roi_width == 0 && o.roi_height == 0;
         window_out[0] = (double)o.roi_x;
         window_out[1] = (double)o.roi_y;
         window_out[2] = whole ? (double)width : (double)o.roi_width;
         window_out[3] = whole ? (double)height : (double)o.roi_height;
+        window_out[4] = look;
     }
-    size_t stride = width * 4;
-    if (width != 0 && stride / 4 != width)
-        return PF_ERR_SIZE;
-    pf_image_view view = {rgba, width, height, stride, PF_RGBA8};
-    return pf_detect(detector, &view, &o, out);
+    return st;
 }
 
 /* The result as JSON: objects, candidates, timings and the heatmap's size (its pixels come

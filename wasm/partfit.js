@@ -116,8 +116,11 @@
        * roi_*). Video: track, an object of the last frame's result (same size frames), looks
        * for each of its points only near where it was, on its level (pf_detect_options_track;
        * trackMargin, how far a point may move, times the frame's shorter side: default the
-       * library's PF_TRACK_MARGIN, 0.12), many times faster than the whole frame; the caller
-       * decides when to look at the whole frame again. The result's window is where it looked.
+       * library's PF_TRACK_MARGIN, 0.12), many times faster than the whole frame; when that
+       * finds nothing, once more twice as far, then at the whole frame (pf_tracker's looks).
+       * The caller decides when to look at the whole frame for other objects. The result's
+       * window is where the look that gave it looked, look which look it was ('tracked',
+       * 'retried' or 'whole'), tracked whether it was one near the object.
        */
       detect(image, opts = {}) {
         const det = this._live();
@@ -144,7 +147,7 @@
           const track = opts.track ? opts.track.points : [];
           const trackPtr = alloc(16 * track.length);
           new Float64Array(buffer()).set(track.flat().map(Number), trackPtr / 8);
-          const windowPtr = alloc(32);
+          const windowPtr = alloc(40);
           const pixels = alloc(width * height * 4);
           const outPtr = alloc(4);
           new Float64Array(buffer()).set(values, optsPtr / 8);
@@ -155,9 +158,10 @@
           const res = u32()[outPtr / 4];
           try {
             const r = readResult(res, width, height, opts.heatmapRange || [-0.8, 1], alloc);
-            const [x, y, w, h] = new Float64Array(buffer(), windowPtr, 4);
+            const [x, y, w, h, look] = new Float64Array(buffer(), windowPtr, 5);
             r.window = {x, y, width: w, height: h};
-            r.tracked = track.length > 0;
+            r.look = ['whole', 'tracked', 'retried'][look];
+            r.tracked = r.look !== 'whole';
             return r;
           } finally {
             M._pf_detections_free(res);

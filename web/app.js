@@ -554,8 +554,9 @@
   }
 
   // A video's frames: after a frame with a cube, the next looks for it only near where it was,
-  // on its level (the library's pf_detect_options_track); the whole frame when it is lost (that
-  // frame again, below), and every TRACK_REFRESH frames for others.
+  // on its level, then twice as far, then at the whole frame (the library's pf_tracker, one
+  // frame at a time, as the frames go to a pool of workers); the whole frame every
+  // TRACK_REFRESH frames for others.
   function tracker(enabled) {
     let last = null, since = 0;
     return {
@@ -585,9 +586,9 @@
     await Promise.all(pool.map(async (member) => {
       while (more()) {
         const k = ++started, image = grab();
-        let result = await detectFrame(member, pool.length, image, follow.options());
-        // Lost: the same frame looked at whole at once (the tracked look cost a twentieth of it).
-        if (result.tracked && result.objects.length === 0) result = await detectFrame(member, pool.length, image);
+        // Followed, a frame whose looks near the cube find nothing is looked at whole in the
+        // same call (pf_tracker's looks).
+        const result = await detectFrame(member, pool.length, image, follow.options());
         follow.heard(result);
         if (done) done(result);
         if (wanted() && k > drawn) {

@@ -43,8 +43,10 @@ static const char detect_usage[] =
     "  --window X,Y,W,H     candidates only in this window of each image, pixels (its\n"
     "                       margins those of the whole image's levels; sizes the image's)\n"
     "  --track              the images are a video's frames: each looks for the last one's\n"
-    "                       best cube's corners near where they were, on its level (many\n"
-    "                       times faster), and at the whole frame when the last had none\n"
+    "                       best cube's corners near where they should be, on its level\n"
+    "                       (many times faster); then once more, twice as far around where\n"
+    "                       they were; at the whole frame when both find nothing, when the\n"
+    "                       last had none, and every 15th frame\n"
     "  --track-margin M     how far a corner may move from one frame to the next, M times\n"
     "                       the frame's shorter side (default 0.12)\n"
     "  --max-search-fits N  a level's search may evaluate at most N fits, else an error\n"
@@ -302,37 +304,45 @@ int cmd_detect(int argc, char **argv)
     opt.keep_heatmap = heatmap != NULL;
     const int show_progress = !quiet && n_images > 1 && isatty(2);
     int failures = 0;
-    /* With --track, the best cube of the frame before and that frame's size. */
-    pf_object last;
-    size_t last_w = 0, last_h = 0;
-    int have_last = 0;
+    /* With --track, the video's frames go through a tracker. */
+    pf_tracker *tracker = NULL;
+    if (track) {
+        pf_tracker_options to;
+        pf_tracker_options_default(&to);
+        to.margin = track_margin;
+        st = pf_tracker_new(det, &to, &tracker);
+        if (st != PF_OK) {
+            pf_detector_free(det);
+            free(images);
+            return cli_fail("detect", "--track-margin", st);
+        }
+    }
     for (size_t i = 0; i < n_images; i++) {
         cli_image img;
         if (cli_image_load(images[i], &img) != 0) {
             failures++;
-            have_last = 0;
+            pf_tracker_reset(tracker); /* a frame missing: the next one starts again */
             continue;
         }
         pf_image_view view = cli_image_view(&img);
         pf_detect_options frame = opt;
-        st = PF_OK;
-        if (have_last && img.width == last_w && img.height == last_h)
-            st = pf_detect_options_track(det, &last, img.width, img.height, track_margin, &frame);
         pf_detections *r = NULL;
-        if (st == PF_OK)
-            st = pf_detect(det, &view, &frame, &r);
+        st = tracker ? pf_tracker_detect(tracker, &view, &opt, &r) : pf_detect(det, &view, &opt, &r);
         if (st != PF_OK) {
             cli_fail("detect", images[i], st);
             failures++;
-            have_last = 0;
+            pf_tracker_reset(tracker);
             cli_image_release(&img);
             continue;
         }
-        have_last = track && r->n_objects > 0;
-        if (have_last) {
-            last = r->objects[0];
-            last_w = img.width;
-            last_h = img.height;
+        if (tracker) {
+            /* Where the look that found these was made, for the heatmap. */
+            pf_tracker_stats ts;
+            pf_tracker_get_stats(tracker, &ts);
+            frame.roi_x = ts.roi_x;
+            frame.roi_y = ts.roi_y;
+            frame.roi_width = ts.roi_width;
+            frame.roi_height = ts.roi_height;
         }
         if (json) {
             cli_print_detections_json(stdout, images[i], img.width, img.height, r);
@@ -373,6 +383,7 @@ int cmd_detect(int argc, char **argv)
         if (show_progress)
             progress(i + 1, n_images);
     }
+    pf_tracker_free(tracker);
     pf_detector_free(det);
     free(images);
     return failures ? 1 : 0;

@@ -67,8 +67,8 @@ grep -q "X,Y,W,H" "$tmp/win.err"
 if "$tool" detect --json --quiet --track --track-margin -1 "$scene" "$scene" > "$tmp/tm.out" 2> "$tmp/tm.err"; then
     echo "detect tracked with a negative margin"; exit 1
 fi
-grep -q "out of range" "$tmp/tm.err"
-test "$(wc -l < "$tmp/tm.out")" -eq 1
+grep -q "track-margin.*out of range" "$tmp/tm.err"
+test ! -s "$tmp/tm.out" # refused before any frame
 
 # Part types: with them off the cube is still found; a type SVM trained on a few scenes bundles
 # and detects; what cannot type the cube's corners (the corner SVM) or bad training options are

@@ -7,8 +7,12 @@
 // right by the same rule against the moved truth. And the cube gone: the same detection
 // tracked into the frame of another scene (seed + 100000), where any object reported that is
 // not one of that scene's cubes is a false track. One thread.
-//   eval_track [--model FILE] [--scenes N] [--shift D]...   (default 400 scenes, shifts 4, 8,
-//   16 and 24: the last beyond PF_TRACK_MARGIN's 29 px)
+// Then videos: from the same first frames, SEQ_FRAMES - 1 more of a pan of v pixels a frame
+// each way that turns back at the scene's edges, through pf_tracker with each of its
+// policies; a frame counts where 5 of the cube's corners are in view, and is right where the
+// tracker's best object is.
+//   eval_track [--model FILE] [--scenes N] [--shift D]... [--speed V]...   (default 400
+//   scenes, shifts 4, 8, 16 and 24: the last beyond PF_TRACK_MARGIN's 29 px; speeds 8 and 24)
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -18,7 +22,8 @@
 
 #include "partfit.h"
 
-enum { SCENE_W = 400, SCENE_H = 300, FRAME_W = 320, FRAME_H = 240, ORIGIN_X = 40, ORIGIN_Y = 30 };
+enum { SCENE_W = 400, SCENE_H = 300, FRAME_W = 320, FRAME_H = 240, ORIGIN_X = 40, ORIGIN_Y = 30,
+       SEQ_FRAMES = 8 };
 
 static double now_ms()
 {
@@ -26,13 +31,30 @@ static double now_ms()
     return duration<double, std::milli>(steady_clock::now().time_since_epoch()).count();
 }
 
+static bool in_frame(const pf_synth_object &c, int j, double ox, double oy)
+{
+    const double x = c.corners[j][0] - ox, y = c.corners[j][1] - oy;
+    return c.visible[j] && x >= 0 && y >= 0 && x <= FRAME_W - 1 && y <= FRAME_H - 1;
+}
+
+// Whether the cube has 5 corners in the frame whose origin is (ox, oy): one the PCK rule can
+// find.
+static bool findable(const pf_synth_object &c, double ox, double oy)
+{
+    int n = 0;
+    for (int j = 0; j < 7; j++)
+        n += in_frame(c, j, ox, oy);
+    return c.is_cube && n >= 5;
+}
+
 // Whether the object is one of the scene's cubes, the frame's origin at (ox, oy): 5 of the
-// cube's visible corners each near a distinct point of the object.
-static bool right(const pf_object &o, const pf_synth_truth &t, double ox, double oy)
+// cube's visible corners each near a distinct point of the object. With only (a cube's
+// index), that cube only.
+static bool right(const pf_object &o, const pf_synth_truth &t, double ox, double oy, int only = -1)
 {
     for (size_t i = 0; i < t.n_objects; i++) {
         const pf_synth_object &c = t.objects[i];
-        if (!c.is_cube)
+        if (!c.is_cube || (only >= 0 && (size_t)only != i))
             continue;
         const double tol = 0.1 * std::fmax(c.box[2], c.box[3]);
         bool used[PF_MAX_PARTS] = {false};
@@ -60,6 +82,25 @@ static bool right(const pf_object &o, const pf_synth_truth &t, double ox, double
     return false;
 }
 
+// Which cube of the scene the object is (-1: none).
+static int which(const pf_object &o, const pf_synth_truth &t, double ox, double oy)
+{
+    for (size_t i = 0; i < t.n_objects; i++)
+        if (right(o, t, ox, oy, (int)i))
+            return (int)i;
+    return -1;
+}
+
+// A video's policy: pf_tracker's options, and what it gave.
+struct Policy {
+    const char *name;
+    double retry;
+    int predict;
+    int frames = 0, right = 0, wrong = 0;
+    size_t whole = 0, looks = 0;
+    double ms = 0;
+};
+
 struct Tally {
     int followed = 0, whole_right = 0, tracked_right = 0, tracked_none = 0;
     double whole_ms = 0, tracked_ms = 0, window_pixels = 0;
@@ -69,7 +110,7 @@ int main(int argc, char **argv)
 {
     const char *model = "models/cube.pfd";
     int scenes = 400;
-    std::vector<int> shifts;
+    std::vector<int> shifts, speeds;
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--model") && i + 1 < argc)
             model = argv[++i];
@@ -77,6 +118,8 @@ int main(int argc, char **argv)
             scenes = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--shift") && i + 1 < argc)
             shifts.push_back(atoi(argv[++i]));
+        else if (!strcmp(argv[i], "--speed") && i + 1 < argc)
+            speeds.push_back(atoi(argv[++i]));
         else {
             fprintf(stderr, "usage: eval_track [--model FILE] [--scenes N] [--shift D]...\n");
             return 2;
@@ -84,6 +127,19 @@ int main(int argc, char **argv)
     }
     if (shifts.empty())
         shifts = {4, 8, 16, 24};
+    if (speeds.empty())
+        speeds = {8, 24};
+    for (int v : speeds)
+        if (v <= 0 || v > ORIGIN_Y) {
+            fprintf(stderr, "eval_track: speeds from 1 to %d\n", ORIGIN_Y);
+            return 2;
+        }
+    // The policies side by side: the plain follow (the look near where the cube was, the
+    // whole frame when it finds nothing: the tracker without its second look), the tracker
+    // (its defaults: a second look twice as far), and the tracker predicting the motion.
+    std::vector<std::vector<Policy>> policies(speeds.size());
+    for (auto &p : policies)
+        p = {{"plain", 0, 0}, {"tracker", 2, 0}, {"predicting", 2, 1}};
     for (int d : shifts)
         if (d < 0 || d > ORIGIN_Y) {
             fprintf(stderr, "eval_track: shifts from 0 to %d\n", ORIGIN_Y);
@@ -159,6 +215,55 @@ int main(int argc, char **argv)
             pf_detections_free(whole);
             pf_detections_free(tracked);
         }
+        const int cube = which(r0->objects[0], truth, ORIGIN_X, ORIGIN_Y);
+        for (size_t k = 0; k < speeds.size(); k++)
+            for (Policy &p : policies[k]) {
+                pf_tracker_options to;
+                pf_tracker_options_default(&to);
+                to.retry_scale = p.retry;
+                to.predict = p.predict;
+                pf_tracker *tr;
+                pf_detections *r;
+                if (pf_tracker_new(det, &to, &tr) != PF_OK ||
+                    pf_tracker_follow(tr, &r0->objects[0], FRAME_W, FRAME_H) != PF_OK)
+                    return 1;
+                int x = ORIGIN_X, y = ORIGIN_Y, vx = s & 1 ? speeds[k] : -speeds[k], vy = s & 2 ? speeds[k] : -speeds[k];
+                for (int f = 1; f < SEQ_FRAMES; f++) {
+                    // The pan turns back at the scene's edges.
+                    x += vx;
+                    y += vy;
+                    if (x < 0 || x > SCENE_W - FRAME_W) {
+                        vx = -vx;
+                        x += 2 * vx;
+                    }
+                    if (y < 0 || y > SCENE_H - FRAME_H) {
+                        vy = -vy;
+                        y += 2 * vy;
+                    }
+                    pf_image_view view = frame(x, y);
+                    pf_tracker_stats before, after;
+                    pf_tracker_get_stats(tr, &before);
+                    double t0 = now_ms();
+                    if (pf_tracker_detect(tr, &view, nullptr, &r) != PF_OK)
+                        return 1;
+                    double t1 = now_ms();
+                    pf_tracker_get_stats(tr, &after);
+                    if (findable(truth.objects[cube], x, y)) {
+                        p.frames++;
+                        p.ms += t1 - t0;
+                        p.whole += after.whole_looks - before.whole_looks;
+                        p.looks += after.whole_looks + after.tracked_looks + after.retried_looks -
+                                   before.whole_looks - before.tracked_looks - before.retried_looks;
+                        if (r->n_objects > 0) {
+                            const bool ok = right(r->objects[0], truth, x, y, cube);
+                            p.right += ok;
+                            p.wrong += !ok && which(r->objects[0], truth, x, y) < 0;
+                        }
+                    }
+                    pf_detections_free(r);
+                }
+                pf_tracker_free(tr);
+            }
         pf_detections_free(r0);
     }
     printf("track.scenes %d\n", scenes);
@@ -175,6 +280,16 @@ int main(int argc, char **argv)
         printf("track.shift%d.speedup %.2f\n", shifts[k], t.tracked_ms > 0 ? t.whole_ms / t.tracked_ms : 0);
         printf("track.shift%d.window_pixels %.3f\n", shifts[k], t.window_pixels / n);
     }
+    for (size_t k = 0; k < speeds.size(); k++)
+        for (const Policy &p : policies[k]) {
+            const double n = p.frames ? p.frames : 1;
+            printf("track.video%d.%s.frames %d\n", speeds[k], p.name, p.frames);
+            printf("track.video%d.%s.right %.4f\n", speeds[k], p.name, p.right / n);
+            printf("track.video%d.%s.false %.4f\n", speeds[k], p.name, p.wrong / n);
+            printf("track.video%d.%s.whole_looks %.3f\n", speeds[k], p.name, p.whole / n);
+            printf("track.video%d.%s.looks %.3f\n", speeds[k], p.name, p.looks / n);
+            printf("track.video%d.%s.ms %.1f\n", speeds[k], p.name, p.ms / n);
+        }
     pf_detector_free(det);
     return 0;
 }

@@ -148,6 +148,11 @@ test('the demo page detects, draws and reads files', {skip: !HAS_MODEL && `no de
     const panned = await page.evaluate(() => window.partfitDemo.benchmark(12, 320, 240, 1, true, 4));
     assert.ok(panned.found >= 11, `the panned cube found in only ${panned.found} of 12 frames`);
     assert.ok(panned.tracked >= 9, `only ${panned.tracked} of 12 panned frames tracked`);
+    // Faster, up to 40 px a frame (beyond the margin's 29 px): the second looks, twice as far,
+    // keep it without the whole frame.
+    const fast = await page.evaluate(() => window.partfitDemo.benchmark(12, 320, 240, 1, true, 32));
+    assert.ok(fast.found >= 11, `the fast-panned cube found in only ${fast.found} of 12 frames`);
+    assert.ok(fast.tracked >= 9, `only ${fast.tracked} of 12 fast-panned frames tracked`);
 
     // Back to the first example for the screenshot, the heatmap at its default opacity.
     await detectionAfter(page, () => page.click('.examples button:first-child'));

@@ -125,6 +125,7 @@ test('windows and tracking match the native tool', {skip: !fs.existsSync(MODEL) 
     assertSameObjects('first frame', first.objects, wantFirst);
     assertSameObjects('tracked frame', next.objects, wantNext);
     assert.equal(next.tracked, true);
+    assert.equal(next.look, 'tracked');
     assert.equal(next.levels, 1);
     const w = next.window;
     assert.ok(w.width < 640 && w.height < 480 && w.x + w.width <= 640 && w.y + w.height <= 480);
@@ -137,6 +138,15 @@ test('windows and tracking match the native tool', {skip: !fs.existsSync(MODEL) 
     for (const [x, y] of first.objects[0].points.filter(([x, y]) => x >= 0 && y >= 0 && x < 640 && y < 480)) {
       assert.ok(x >= w.x && x < w.x + w.width && y >= w.y && y < w.y + w.height, `${x}, ${y} in the window`);
     }
+    // The cube looked for 70 px from where it is (beyond the margin, 0.12 x 480 = 58 px): the
+    // look near there finds nothing, the second, twice as far, finds it.
+    const far = {...first.objects[0], points: first.objects[0].points.map(([x, y]) => [x + 70, y])};
+    const again = det.detect(pixels, {track: far});
+    assert.equal(again.look, 'retried');
+    assert.ok(again.objects.length > 0, 'the second look lost the cube');
+    const gap = Math.max(...again.objects[0].points.map(([x, y]) =>
+      Math.min(...first.objects[0].points.map(([u, v]) => Math.hypot(x - u, y - v)))));
+    assert.ok(gap < 3, `the cube found again ${gap.toFixed(2)} px away`);
     const inWindow = det.detect(pixels, {window: {x: 300, y: 0, width: 340, height: 240}});
     assertSameObjects('window', inWindow.objects, native('--window', '300,0,340,240', file)[0]);
     assert.ok(inWindow.objects.length > 0);
