@@ -24,6 +24,7 @@ const runs = Number(process.env.BENCH_RUNS || 5);
 const frames = Number(process.env.BENCH_FRAMES || 10);
 const K = Number(process.env.BENCH_K || 18);
 const PAN = 4; // px a frame, the panning video's
+const FAST_PAN = 32; // px a frame (up to 40 diagonally), beyond the tracker's margin of 29
 const image = path.join(web, 'examples', 'scene_00000.png');
 const model = path.join(web, 'cube.pfd');
 
@@ -76,7 +77,7 @@ async function main() {
   // with the page's threads control at 1, then at its default (every thread the module has).
   const demo = await openDemo(web);
   let browser, browserMt, fps, fpsMt, fpsPool, pageThreads, fpsCube, fpsTrack, cubeScene;
-  let panScene, panWhole, panTrack;
+  let panScene, panWhole, panTrack, fastTrack;
   try {
     const setThreads = (n) => demo.page.evaluate((v) => {
       const el = document.getElementById('threads');
@@ -111,14 +112,15 @@ async function main() {
     // The camera panning, PAN px a frame: the first scene whose cube its first frame shows, each
     // run from that scene afresh (a run leaves its last frame as the page's picture).
     panScene = await sceneWithCube(demo.page, 20, PAN);
-    const panned = async (track) => {
+    const panned = async (track, pan = PAN) => {
       await demo.page.evaluate((s) => window.partfitDemo.randomScene(s), panScene.seed);
       return demo.page.evaluate(([n, t, p]) => window.partfitDemo.benchmark(n, 320, 240, undefined, t, p),
-        [2 * frames, track, PAN]);
+        [2 * frames, track, pan]);
     };
     if (panScene) {
       panWhole = await panned(false);
       panTrack = await panned(true);
+      fastTrack = await panned(true, FAST_PAN);
     }
   } finally {
     await demo.close();
@@ -160,6 +162,10 @@ async function main() {
     line('wasm.browser_qvga_pan_tracked_found', panTrack.found / panTrack.frames);
     line('wasm.browser_qvga_pan_tracked_frames', panTrack.tracked / panTrack.frames);
     line('wasm.browser_qvga_pan_tracking_fps', panTrack.fps);
+    line('wasm.browser_qvga_fastpan_px', FAST_PAN);
+    line('wasm.browser_qvga_fastpan_tracked_found', fastTrack.found / fastTrack.frames);
+    line('wasm.browser_qvga_fastpan_tracked_frames', fastTrack.tracked / fastTrack.frames);
+    line('wasm.browser_qvga_fastpan_tracking_fps', fastTrack.fps);
   }
   line('wasm.module_kb', fs.statSync(path.join(build, 'wasm', 'partfit.wasm')).size / 1024);
   line('wasm.module_mt_kb', fs.statSync(path.join(build, 'wasm', 'partfit-mt.wasm')).size / 1024);
