@@ -1284,20 +1284,26 @@ PF_API enum pf_status pf_detect_options_track(const pf_detector *detector,
                                               pf_detect_options *options);
 
 /*
- * Video, the whole policy: a tracker follows the best object of a video's frames.
- *   - A frame after one with an object looks for it as pf_detect_options_track() does,
+ * Video, the whole policy: a tracker follows the objects of a video's frames (the best
+ * max_followed of them).
+ *   - A frame after one with objects looks for each as pf_detect_options_track() does,
  *     around where its points should be now: where they were (or, with predict, moved on by
  *     the shift they made between the two frames before, when it was followed between them).
  *   - When that look finds nothing, it looks once more around where the points were, farther
- *     (retry_scale; a motion that started or turned), then at the whole frame.
+ *     (retry_scale; a motion that started or turned). Objects not found are dropped; when
+ *     none is found, the whole frame is looked at.
  *   - Every refresh-th frame is looked at whole, for other objects; when that finds nothing
- *     the object followed is looked for as above.
+ *     the objects followed are looked for as above.
  *   - A frame of another size than the last starts again from the whole frame.
- * pf_tracker_detect() gives the detections of the look that found something (else of the
- * last look), as pf_detect does; options are the caller's (NULL: the defaults), the
- * following's fields set by the tracker. The detector must outlive the tracker, which is one
- * video's: one thread at a time. On an error nothing changes, *out is NULL.
+ * pf_tracker_detect() gives the detections of the looks that found something, as pf_detect
+ * does: each look's best object (none twice: two followed objects that come upon the same
+ * one give it once), best first; their candidates, levels and times; the heatmap of the best
+ * object's look. When nothing is found, the last look's. options are the caller's (NULL: the
+ * defaults), the following's fields set by the tracker. The detector must outlive the
+ * tracker, which is one video's: one thread at a time. On an error nothing changes, *out is
+ * NULL.
  */
+#define PF_TRACKER_MAX_FOLLOWED 8
 typedef struct pf_tracker pf_tracker;
 
 typedef struct pf_tracker_options {
@@ -1310,7 +1316,9 @@ typedef struct pf_tracker_options {
                                    0 (default): points are looked for around where they were
                                    (make eval's panned videos: no more cubes kept with it) */
     size_t refresh;             /* a look at the whole frame every refresh frames at least
-                                   (0: only when the object is lost); default 15 */
+                                   (0: only when every object is lost); default 15 */
+    size_t max_followed;        /* objects followed at most, 1 to PF_TRACKER_MAX_FOLLOWED; each
+                                   costs a look a frame; default 4 */
 } pf_tracker_options;
 
 enum pf_look { PF_LOOK_WHOLE = 0, PF_LOOK_TRACKED, PF_LOOK_RETRIED };
@@ -1318,9 +1326,10 @@ enum pf_look { PF_LOOK_WHOLE = 0, PF_LOOK_TRACKED, PF_LOOK_RETRIED };
 typedef struct pf_tracker_stats {
     size_t frames;              /* frames detected */
     size_t whole_looks, tracked_looks, retried_looks; /* looks of each kind, over all frames */
-    enum pf_look last_look;     /* which look the last frame's detections come from, and */
+    enum pf_look last_look;     /* which look the last frame's best object comes from, and */
     size_t roi_x, roi_y, roi_width, roi_height; /* its window (pf_detect_options' roi_*; a
                                    whole look's are the caller's options') */
+    size_t n_followed;          /* objects followed into the next frame */
 } pf_tracker_stats;
 
 PF_API void pf_tracker_options_default(pf_tracker_options *options);
@@ -1330,11 +1339,12 @@ PF_API enum pf_status pf_tracker_new(const pf_detector *detector,
 PF_API void pf_tracker_free(pf_tracker *tracker);
 /* Forgets the object followed (a cut in the video): the next frame is looked at whole. */
 PF_API void pf_tracker_reset(pf_tracker *tracker);
-/* Follows this object, found in a frame of width x height (pf_detect's, or the caller's own
- * choice among its objects), from the next frame on; PF_ERR_ARG (the tracker unchanged) for an
- * object pf_detect_options_track() refuses. */
-PF_API enum pf_status pf_tracker_follow(pf_tracker *tracker, const pf_object *object,
-                                        size_t width, size_t height);
+/* Follows these objects (the first max_followed of them; those only; n 0: none, as after a
+ * reset), found in a frame of width x height (pf_detect's, or the caller's own choice), from
+ * the next frame on; PF_ERR_ARG (the tracker unchanged) when pf_detect_options_track()
+ * refuses one. */
+PF_API enum pf_status pf_tracker_follow(pf_tracker *tracker, const pf_object *objects,
+                                        size_t n, size_t width, size_t height);
 PF_API enum pf_status pf_tracker_detect(pf_tracker *tracker, const pf_image_view *frame,
                                         const pf_detect_options *options, pf_detections **out);
 PF_API void pf_tracker_get_stats(const pf_tracker *tracker, pf_tracker_stats *stats);

@@ -1,5 +1,5 @@
-/* Video: an object followed from frame to frame (pf_tracker). A policy over pf_detect and
- * pf_detect_options_track: where to look in the next frame, what to do when that look comes
+/* Video: objects followed from frame to frame (pf_tracker). A policy over pf_detect and
+ * pf_detect_options_track: where to look in the next frame, what to do when a look comes
  * back empty, and when to look at the whole frame for others. */
 #include <math.h>
 #include <stdlib.h>
@@ -7,15 +7,20 @@
 
 #include "internal.h"
 
+/* One object followed. */
+typedef struct followed {
+    pf_object object;           /* where it was last */
+    int moving;                 /* it was followed from the frame before: motion holds how */
+    double motion[2];           /* it moved then (the mean shift of its points seen in both) */
+} followed;
+
 struct pf_tracker {
     const pf_detector *detector;
     pf_tracker_options options;
     pf_tracker_stats stats;
     size_t width, height;       /* the last frame's */
-    int following;              /* an object is followed: last holds it */
-    pf_object last;
-    int moving;                 /* last was followed from the frame before: motion holds how */
-    double motion[2];           /* it moved then (the mean shift of its points seen in both) */
+    size_t n_followed;
+    followed followed[PF_TRACKER_MAX_FOLLOWED];
     size_t since_whole;         /* frames since the last look at the whole frame */
 };
 
@@ -27,13 +32,15 @@ void pf_tracker_options_default(pf_tracker_options *o)
     o->retry_scale = 2;
     o->predict = 0;
     o->refresh = 15;
+    o->max_followed = 4;
 }
 
 static int options_valid(const pf_tracker_options *o)
 {
     return o->margin > 0 && o->margin <= 1 &&
            (o->retry_scale == 0 || (o->retry_scale > 1 && o->retry_scale < 1e6)) &&
-           (o->predict == 0 || o->predict == 1);
+           (o->predict == 0 || o->predict == 1) && o->max_followed >= 1 &&
+           o->max_followed <= PF_TRACKER_MAX_FOLLOWED;
 }
 
 enum pf_status pf_tracker_new(const pf_detector *detector, const pf_tracker_options *options,
@@ -69,25 +76,32 @@ void pf_tracker_reset(pf_tracker *tracker)
 {
     if (!tracker)
         return;
-    tracker->following = tracker->moving = 0;
+    tracker->n_followed = 0;
     tracker->since_whole = 0;
 }
 
-enum pf_status pf_tracker_follow(pf_tracker *tracker, const pf_object *object, size_t width,
-                                 size_t height)
+enum pf_status pf_tracker_follow(pf_tracker *tracker, const pf_object *objects, size_t n,
+                                 size_t width, size_t height)
 {
-    if (!tracker || !object)
+    if (!tracker || (!objects && n > 0))
         return PF_ERR_NULL;
+    if (n > tracker->options.max_followed)
+        n = tracker->options.max_followed;
     /* What pf_detect_options_track would refuse is refused now, not at the next frame. */
-    pf_detect_options probe;
-    pf_detect_options_default(&probe);
-    enum pf_status st = pf_detect_options_track(tracker->detector, object, width, height,
-                                                tracker->options.margin, &probe);
-    if (st != PF_OK)
-        return st;
-    tracker->last = *object;
-    tracker->following = 1;
-    tracker->moving = 0;
+    for (size_t i = 0; i < n; i++) {
+        pf_detect_options probe;
+        pf_detect_options_default(&probe);
+        enum pf_status st = pf_detect_options_track(tracker->detector, &objects[i], width, height,
+                                                    tracker->options.margin, &probe);
+        if (st != PF_OK)
+            return st;
+    }
+    if (n == 0 && (width == 0 || height == 0 || width > PF_IMAGE_MAX_SIDE || height > PF_IMAGE_MAX_SIDE))
+        return PF_ERR_SIZE;
+    memset(tracker->followed, 0, sizeof tracker->followed);
+    for (size_t i = 0; i < n; i++)
+        tracker->followed[i].object = objects[i];
+    tracker->n_followed = n;
     tracker->width = width;
     tracker->height = height;
     tracker->since_whole = 0;
@@ -136,6 +150,115 @@ static int found(const pf_detections *r)
     return r && r->n_objects > 0;
 }
 
+/* Whether two objects are one: 4 of b's points (or all, when it has fewer) each within a
+ * tenth of a's size of one of a's. Two objects followed can come upon the same one. */
+static int same_object(const pf_object *a, const pf_object *b)
+{
+    const double tol = 0.1 * a->level_size;
+    size_t near = 0;
+    for (size_t j = 0; j < b->n_points; j++)
+        for (size_t k = 0; k < a->n_points; k++)
+            if (hypot(b->points[j][0] - a->points[k][0], b->points[j][1] - a->points[k][1]) <= tol) {
+                near++;
+                break;
+            }
+    return near >= (b->n_points < 4 ? b->n_points : 4);
+}
+
+/* The looks near a followed object: where it should be, then farther around where it was.
+ * *out: the detections of the look that found it, or NULL. */
+static enum pf_status look_for(pf_tracker *t, const pf_image_view *frame,
+                               const pf_detect_options *base, const followed *f,
+                               pf_detect_options *used, enum pf_look *look, pf_detections **out)
+{
+    pf_object predicted = f->object; /* moved on as it moved last */
+    if (t->options.predict && f->moving)
+        for (size_t j = 0; j < predicted.n_points; j++) {
+            predicted.points[j][0] += f->motion[0];
+            predicted.points[j][1] += f->motion[1];
+        }
+    enum pf_status st = look_near(t, frame, base, &predicted, t->options.margin, used, out);
+    t->stats.tracked_looks++;
+    *look = PF_LOOK_TRACKED;
+    /* Lost: once more around where it was, farther (a motion started, sped up or turned). */
+    const double farther = fmin(1, t->options.retry_scale * t->options.margin);
+    if (st == PF_OK && !found(*out) && farther > t->options.margin) {
+        pf_detections_free(*out);
+        st = look_near(t, frame, base, &f->object, farther, used, out);
+        t->stats.retried_looks++;
+        *look = PF_LOOK_RETRIED;
+    }
+    if (st != PF_OK || !found(*out)) {
+        pf_detections_free(*out);
+        *out = NULL;
+    }
+    return st;
+}
+
+/* The objects found by the looks near followed objects, as one result: each look's best
+ * object (the one it followed), best first, none twice; every look's candidates, levels and
+ * times; the heatmap of the best object's look. from[i] is the followed object that
+ * objects[i] was found from. */
+typedef struct merged {
+    pf_detections *r;
+    size_t from[PF_TRACKER_MAX_FOLLOWED];
+} merged;
+
+static enum pf_status merge(merged *m, pf_detections *look, size_t from)
+{
+    pf_detections *r = m->r;
+    if (!r && !(r = m->r = calloc(1, sizeof *r)))
+        return PF_ERR_NOMEM;
+    pf_candidate *cand = realloc(r->candidates, (r->n_candidates + look->n_candidates + 1) * sizeof *cand);
+    if (!cand)
+        return PF_ERR_NOMEM;
+    r->candidates = cand;
+    pf_object *objects = realloc(r->objects, (r->n_objects + 1) * sizeof *objects);
+    if (!objects)
+        return PF_ERR_NOMEM;
+    r->objects = objects;
+    memcpy(cand + r->n_candidates, look->candidates, look->n_candidates * sizeof *cand);
+    r->n_candidates += look->n_candidates;
+    r->n_levels += look->n_levels;
+    pf_detect_timing *sum = &r->timing;
+    const pf_detect_timing *one = &look->timing;
+    sum->intensity_ms += one->intensity_ms;
+    sum->features_ms += one->features_ms;
+    sum->svm_ms += one->svm_ms;
+    sum->candidates_ms += one->candidates_ms;
+    sum->search_ms += one->search_ms;
+    sum->total_ms += one->total_ms;
+    /* Best first; a look that found an object already found keeps the better of the two. */
+    const pf_object *o = &look->objects[0];
+    for (size_t i = 0; i < r->n_objects; i++)
+        if (same_object(&r->objects[i], o) || same_object(o, &r->objects[i])) {
+            if (r->objects[i].score >= o->score)
+                return PF_OK;
+            memmove(&r->objects[i], &r->objects[i + 1], (r->n_objects - i - 1) * sizeof *objects);
+            memmove(&m->from[i], &m->from[i + 1], (r->n_objects - i - 1) * sizeof m->from[0]);
+            r->n_objects--;
+            break;
+        }
+    size_t at = 0;
+    while (at < r->n_objects && r->objects[at].score >= o->score)
+        at++;
+    memmove(&r->objects[at + 1], &r->objects[at], (r->n_objects - at) * sizeof *objects);
+    memmove(&m->from[at + 1], &m->from[at], (r->n_objects - at) * sizeof m->from[0]);
+    r->objects[at] = *o;
+    m->from[at] = from;
+    r->n_objects++;
+    if (at == 0 && look->heatmap) { /* the best object's */
+        pf_image_free(r->heatmap);
+        r->heatmap = look->heatmap;
+        look->heatmap = NULL;
+        r->heatmap_scale = look->heatmap_scale;
+        r->heatmap_step = look->heatmap_step;
+        r->heatmap_x0 = look->heatmap_x0;
+        r->heatmap_y0 = look->heatmap_y0;
+    }
+    return PF_OK;
+}
+
 enum pf_status pf_tracker_detect(pf_tracker *t, const pf_image_view *frame,
                                  const pf_detect_options *options, pf_detections **out)
 {
@@ -149,77 +272,77 @@ enum pf_status pf_tracker_detect(pf_tracker *t, const pf_image_view *frame,
         base = *options;
     else
         pf_detect_options_default(&base);
-    const int following = t->following && frame->width == t->width && frame->height == t->height;
+    const pf_tracker_stats before = t->stats;
+    const int following = t->n_followed > 0 && frame->width == t->width && frame->height == t->height;
     const int refresh = !following || (t->options.refresh > 0 && t->since_whole + 1 >= t->options.refresh);
-    pf_detections *r = NULL, *tried = NULL;
-    pf_detect_options near; /* the options of the last look near the object */
-    enum pf_look look = PF_LOOK_WHOLE;
-    size_t whole = 0, tracked = 0, retried = 0;
+    pf_detections *r = NULL;
+    merged m = {NULL, {0}};
+    enum pf_look look = PF_LOOK_WHOLE, best_look = PF_LOOK_WHOLE;
+    pf_detect_options best_used = base;
+    size_t whole = 0;
     enum pf_status st = PF_OK;
     if (refresh) {
         st = pf_detect(t->detector, frame, &base, &r);
         whole++;
     }
     if (st == PF_OK && following && !found(r)) {
-        /* Where the object should be now: moved on as it moved last. */
-        pf_object predicted = t->last;
-        if (t->options.predict && t->moving)
-            for (size_t j = 0; j < predicted.n_points; j++) {
-                predicted.points[j][0] += t->motion[0];
-                predicted.points[j][1] += t->motion[1];
+        for (size_t i = 0; i < t->n_followed && st == PF_OK; i++) {
+            pf_detect_options used;
+            enum pf_look kind;
+            pf_detections *tried = NULL;
+            st = look_for(t, frame, &base, &t->followed[i], &used, &kind, &tried);
+            if (st == PF_OK && tried) {
+                const double best = found(m.r) ? m.r->objects[0].score : -INFINITY;
+                st = merge(&m, tried, i);
+                if (st == PF_OK && m.r->objects[0].score > best) { /* the best object's look */
+                    best_look = kind;
+                    best_used = used;
+                }
             }
-        st = look_near(t, frame, &base, &predicted, t->options.margin, &near, &tried);
-        tracked++;
-        look = PF_LOOK_TRACKED;
-        /* Lost: once more around where it was, farther (a motion started, stopped or turned). */
-        const double farther = fmin(1, t->options.retry_scale * t->options.margin);
-        if (st == PF_OK && !found(tried) && farther > t->options.margin) {
             pf_detections_free(tried);
-            st = look_near(t, frame, &base, &t->last, farther, &near, &tried);
-            retried++;
-            look = PF_LOOK_RETRIED;
         }
-        if (st == PF_OK && found(tried)) {
+        if (st == PF_OK && found(m.r)) {
             pf_detections_free(r);
-            r = tried;
-            tried = NULL;
+            r = m.r;
+            m.r = NULL;
+            look = best_look;
         } else if (st == PF_OK && !r) {
-            /* Lost for good: the whole frame, for it or for others. */
+            /* Every one lost: the whole frame, for them or for others. */
             st = pf_detect(t->detector, frame, &base, &r);
             whole++;
-            look = PF_LOOK_WHOLE;
-        } else {
-            look = PF_LOOK_WHOLE;
         }
     }
-    pf_detections_free(tried);
+    pf_detections_free(m.r);
     if (st != PF_OK) {
         pf_detections_free(r);
+        t->stats = before;
         return st; /* the tracker as it was */
     }
-    /* What the next frame follows. A whole look's best object may be read in another order
-     * than the one followed, so its motion is not known. */
-    const int was_followed = look != PF_LOOK_WHOLE && found(r) &&
-                             r->objects[0].n_points == t->last.n_points &&
-                             !strcmp(r->objects[0].model, t->last.model);
-    if (found(r)) {
-        if (was_followed)
-            mean_shift(&t->last, &r->objects[0], t->motion);
-        t->moving = was_followed;
-        t->last = r->objects[0];
-        t->following = 1;
-    } else {
-        t->following = t->moving = 0;
+    /* What the next frame follows. A whole look's objects may be read in another order than
+     * those followed, so their motion is not known. */
+    followed next[PF_TRACKER_MAX_FOLLOWED];
+    size_t n_next = 0;
+    for (size_t i = 0; i < r->n_objects && n_next < t->options.max_followed; i++) {
+        followed *f = &next[n_next++];
+        memset(f, 0, sizeof *f);
+        f->object = r->objects[i];
+        if (look != PF_LOOK_WHOLE) {
+            const pf_object *was = &t->followed[m.from[i]].object;
+            f->moving = was->n_points == f->object.n_points && !strcmp(was->model, f->object.model);
+            if (f->moving)
+                mean_shift(was, &f->object, f->motion);
+        }
     }
+    memcpy(t->followed, next, n_next * sizeof next[0]);
+    t->n_followed = n_next;
     t->width = frame->width;
     t->height = frame->height;
     t->since_whole = whole ? 0 : t->since_whole + 1;
     t->stats.frames++;
     t->stats.whole_looks += whole;
-    t->stats.tracked_looks += tracked;
-    t->stats.retried_looks += retried;
     t->stats.last_look = look;
-    const pf_detect_options *used = look == PF_LOOK_WHOLE ? &base : &near;
+    t->stats.n_followed = n_next;
+    const pf_detect_options *used = look == PF_LOOK_WHOLE ? &base : &best_used;
     t->stats.roi_x = used->roi_x;
     t->stats.roi_y = used->roi_y;
     t->stats.roi_width = used->roi_width;

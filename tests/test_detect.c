@@ -1125,7 +1125,7 @@ static void test_tracker(void **state)
             to.predict = 1;
         pf_tracker *tr;
         assert_int_equal(pf_tracker_new(d, &to, &tr), PF_OK);
-        assert_int_equal(pf_tracker_follow(tr, &first->objects[0], 320, 240), PF_OK);
+        assert_int_equal(pf_tracker_follow(tr, first->objects, 1, 320, 240), PF_OK);
         pf_object last = first->objects[0];
         int right = 0, tracked_frames = 0;
         for (int t = 1; t < FRAMES; t++) {
@@ -1243,12 +1243,18 @@ static void test_tracker(void **state)
     pf_tracker_options b = to;
     b.predict = 2;
     assert_int_equal(pf_tracker_new(d, &b, &tr), PF_ERR_ARG);
+    b = to;
+    b.max_followed = 0;
+    assert_int_equal(pf_tracker_new(d, &b, &tr), PF_ERR_ARG);
+    b.max_followed = PF_TRACKER_MAX_FOLLOWED + 1;
+    assert_int_equal(pf_tracker_new(d, &b, &tr), PF_ERR_ARG);
     assert_int_equal(pf_tracker_new(d, NULL, &tr), PF_OK);
     pf_object ob = first->objects[0];
     ob.points[3][1] = NAN;
-    assert_int_equal(pf_tracker_follow(tr, &ob, 320, 240), PF_ERR_ARG);
-    assert_int_equal(pf_tracker_follow(tr, NULL, 320, 240), PF_ERR_NULL);
-    assert_int_equal(pf_tracker_follow(tr, &first->objects[0], 0, 240), PF_ERR_SIZE);
+    assert_int_equal(pf_tracker_follow(tr, &ob, 1, 320, 240), PF_ERR_ARG);
+    assert_int_equal(pf_tracker_follow(tr, NULL, 1, 320, 240), PF_ERR_NULL);
+    assert_int_equal(pf_tracker_follow(tr, first->objects, 1, 0, 240), PF_ERR_SIZE);
+    assert_int_equal(pf_tracker_follow(tr, NULL, 0, 0, 240), PF_ERR_SIZE);
     pf_detections *r = first;
     assert_int_equal(pf_tracker_detect(tr, NULL, NULL, &r), PF_ERR_NULL);
     assert_null(r);
@@ -1261,6 +1267,116 @@ static void test_tracker(void **state)
     pf_tracker_free(NULL);
     pf_tracker_reset(NULL);
     pf_tracker_get_stats(NULL, &st);
+    pf_detections_free(first);
+    free(px);
+    pf_detector_free(d);
+}
+
+/* Which of the truth's cubes the object is (5 of its visible corners near the object's
+ * points; frame origin ox, oy), or -1. */
+static int truth_cube(const pf_object *o, const pf_synth_truth *t, double ox, double oy)
+{
+    for (size_t i = 0; i < t->n_objects; i++) {
+        const pf_synth_object *c = &t->objects[i];
+        const double tol = 0.1 * c->size;
+        int hits = 0;
+        for (int j = 0; j < 7; j++)
+            for (size_t q = 0; q < o->n_points && c->visible[j]; q++)
+                if (hypot(o->points[q][0] + ox - c->corners[j][0], o->points[q][1] + oy - c->corners[j][1]) <= tol) {
+                    hits++;
+                    break;
+                }
+        if (c->is_cube && hits >= 5)
+            return (int)i;
+    }
+    return -1;
+}
+
+/* pf_tracker follows every cube of a frame (up to max_followed), each in its own look. */
+static void test_tracker_several(void **state)
+{
+    (void)state;
+    pf_detector *d = load_default();
+    enum { FRAMES = 5, VX = 8, VY = 6, W = 320 + VX * (FRAMES - 1), H = 240 + VY * (FRAMES - 1) };
+    pf_synth_params sp;
+    pf_synth_params_default(&sp);
+    sp.width = W;
+    sp.height = H;
+    sp.min_cubes = 2;
+    sp.p_empty = sp.p_impossible = 0;
+    uint8_t *px = malloc((size_t)W * H * 3);
+    assert_non_null(px);
+    pf_synth_truth truth;
+    /* The first scene (from 812000 on) in each frame of whose pan the whole look finds two of
+     * its cubes, the same two: 812277; the search starts near it to save time. */
+    pf_detections *first = NULL;
+    uint64_t seed = 812270;
+    for (; seed < 812600 && !first; seed++) {
+        assert_int_equal(pf_synth_render(&sp, seed, PF_RGB8, px, W * 3, &truth), PF_OK);
+        int pair[2] = {-1, -1}, all = 1;
+        for (int t = 0; t < FRAMES && all; t++) {
+            pf_image_view f = {px + ((size_t)(t * VY) * W + (size_t)(t * VX)) * 3, 320, 240, W * 3, PF_RGB8};
+            pf_detections *r;
+            assert_int_equal(pf_detect(d, &f, NULL, &r), PF_OK);
+            int a = r->n_objects > 1 ? truth_cube(&r->objects[0], &truth, t * VX, t * VY) : -1;
+            int b = r->n_objects > 1 ? truth_cube(&r->objects[1], &truth, t * VX, t * VY) : -1;
+            if (t == 0)
+                pair[0] = a, pair[1] = b;
+            all = a >= 0 && b >= 0 && a != b && (a == pair[0] || a == pair[1]) && (b == pair[0] || b == pair[1]);
+            if (all && t == 0)
+                first = r;
+            else
+                pf_detections_free(r);
+        }
+        if (!all) {
+            pf_detections_free(first);
+            first = NULL;
+        }
+    }
+    assert_non_null(first);
+    for (size_t max = 1; max <= 4; max += 3) {
+        pf_tracker_options to;
+        pf_tracker_options_default(&to);
+        assert_int_equal(to.max_followed, 4);
+        to.max_followed = max;
+        pf_tracker *tr;
+        assert_int_equal(pf_tracker_new(d, &to, &tr), PF_OK);
+        pf_detections *r;
+        pf_image_view f0 = {px, 320, 240, W * 3, PF_RGB8};
+        assert_int_equal(pf_tracker_detect(tr, &f0, NULL, &r), PF_OK);
+        assert_int_equal(r->n_objects, first->n_objects); /* a whole look: pf_detect's */
+        pf_detections_free(r);
+        size_t cubes_seen = 0;
+        for (int t = 1; t < FRAMES; t++) {
+            pf_image_view f = {px + ((size_t)(t * VY) * W + (size_t)(t * VX)) * 3, 320, 240, W * 3, PF_RGB8};
+            assert_int_equal(pf_tracker_detect(tr, &f, NULL, &r), PF_OK);
+            check_objects(r, 320, 240);
+            pf_tracker_stats st;
+            pf_tracker_get_stats(tr, &st);
+            assert_true(st.last_look != PF_LOOK_WHOLE);
+            assert_true(r->n_objects <= max && st.n_followed == r->n_objects);
+            /* Distinct cubes of the scene, best first. */
+            int seen[PF_TRACKER_MAX_FOLLOWED];
+            for (size_t i = 0; i < r->n_objects; i++) {
+                seen[i] = truth_cube(&r->objects[i], &truth, t * VX, t * VY);
+                for (size_t k = 0; k < i; k++)
+                    assert_true(seen[i] < 0 || seen[i] != seen[k]);
+                if (i > 0)
+                    assert_true(r->objects[i - 1].score >= r->objects[i].score);
+                cubes_seen += seen[i] >= 0;
+            }
+            pf_detections_free(r);
+        }
+        pf_tracker_stats st;
+        pf_tracker_get_stats(tr, &st);
+        print_message("tracker, seed %llu, following up to %zu: %zu cubes seen in %d frames, "
+                      "%zu whole and %zu tracked looks\n", (unsigned long long)(seed - 1), max,
+                      cubes_seen, FRAMES - 1, st.whole_looks, st.tracked_looks);
+        assert_int_equal(st.whole_looks, 1); /* the first frame's */
+        /* Each followed cube is kept in every frame: one a frame, or two. */
+        assert_int_equal(cubes_seen, (size_t)(FRAMES - 1) * (max == 1 ? 1 : 2));
+        pf_tracker_free(tr);
+    }
     pf_detections_free(first);
     free(px);
     pf_detector_free(d);
@@ -1626,6 +1742,7 @@ int main(void)
         cmocka_unit_test(test_detect_window),
         cmocka_unit_test(test_tracking),
         cmocka_unit_test(test_tracker),
+        cmocka_unit_test(test_tracker_several),
         cmocka_unit_test(test_reranker),
         cmocka_unit_test(test_part_types),
         cmocka_unit_test(test_detect_bad_input),

@@ -18,9 +18,8 @@
 /* What JS calls (with _malloc, _free and a few pf_ functions the Makefile exports). */
 EXPORT const char *pfw_option_names(void);
 EXPORT int pfw_detect(const pf_detector *detector, const uint8_t *rgba, size_t width,
-                      size_t height, const double *opts, const double *track_points,
-                      size_t n_track, double track_size, double margin, double *window_out,
-                      pf_detections **out);
+                      size_t height, const double *opts, const double *track, size_t track_len,
+                      double margin, double *window_out, pf_detections **out);
 EXPORT char *pfw_detections_json(const pf_detections *r);
 EXPORT int pfw_heatmap_values(const pf_detections *r, float *out, size_t capacity);
 EXPORT int pfw_heatmap_rgba(const pf_detections *r, double lo, double hi, uint8_t *out,
@@ -158,20 +157,20 @@ static void set_flag(int *field, double v)
 
 /* Runs pf_detect on RGBA pixels (width * 4 bytes a row) with the options in opts[OPT_COUNT].
  * The threshold's default is NaN (the bundle's), so a NaN there changes nothing either.
- * With n_track > 0, looks for an object of the last frame (its n_track points, x then y, and
- * the size its level was made for) as a pf_tracker following it does, within margin (NaN:
- * PF_TRACK_MARGIN): near where it was, then farther, then the whole frame. window_out (5
+ * With track_len > 0, looks for the objects of the last frame in track (track_len doubles;
+ * at most PF_TRACKER_MAX_FOLLOWED objects) as a pf_tracker following them does, within
+ * margin (NaN: PF_TRACK_MARGIN): each near where it was, then farther; the whole frame when
+ * none is found. window_out (5
  * doubles, may be NULL) gets the window of the look that gave the result (x, y, width,
  * height) and which look it was (enum pf_look). */
 EXPORT int pfw_detect(const pf_detector *detector, const uint8_t *rgba, size_t width,
-                      size_t height, const double *opts, const double *track_points,
-                      size_t n_track, double track_size, double margin, double *window_out,
-                      pf_detections **out)
+                      size_t height, const double *opts, const double *track, size_t track_len,
+                      double margin, double *window_out, pf_detections **out)
 {
     if (!out)
         return PF_ERR_NULL;
     *out = NULL;
-    if (!opts || (n_track > 0 && !track_points))
+    if (!opts || (track_len > 0 && !track))
         return PF_ERR_NULL;
     pf_detect_options o;
     pf_detect_options_default(&o);
@@ -210,16 +209,26 @@ EXPORT int pfw_detect(const pf_detector *detector, const uint8_t *rgba, size_t w
     pf_image_view view = {rgba, width, height, stride, PF_RGBA8};
     double look = PF_LOOK_WHOLE;
     enum pf_status st;
-    if (n_track > 0) {
-        if (n_track > PF_MAX_PARTS)
-            return PF_ERR_ARG;
-        pf_object last;
-        memset(&last, 0, sizeof last);
-        last.n_points = n_track;
-        last.level_size = track_size;
-        for (size_t j = 0; j < n_track; j++) {
-            last.points[j][0] = track_points[2 * j];
-            last.points[j][1] = track_points[2 * j + 1];
+    if (track_len > 0) {
+        /* The objects of the last frame: for each, its point count, its level's size, then
+         * its points, x then y. */
+        pf_object last[PF_TRACKER_MAX_FOLLOWED];
+        size_t n_last = 0;
+        for (size_t at = 0; at < track_len; n_last++) {
+            if (n_last == PF_TRACKER_MAX_FOLLOWED || track_len - at < 2)
+                return PF_ERR_ARG;
+            const double n = track[at];
+            if (!(n >= 1 && n <= PF_MAX_PARTS && n == floor(n)) || (track_len - at - 2) / 2 < (size_t)n)
+                return PF_ERR_ARG;
+            pf_object *ob = &last[n_last];
+            memset(ob, 0, sizeof *ob);
+            ob->n_points = (size_t)n;
+            ob->level_size = track[at + 1];
+            for (size_t j = 0; j < ob->n_points; j++) {
+                ob->points[j][0] = track[at + 2 + 2 * j];
+                ob->points[j][1] = track[at + 3 + 2 * j];
+            }
+            at += 2 + 2 * ob->n_points;
         }
         /* One frame of a tracker's: the page's frames go to a pool of workers, so each call
          * stands alone (no motion to predict; the page decides when to refresh). */
@@ -228,11 +237,12 @@ EXPORT int pfw_detect(const pf_detector *detector, const uint8_t *rgba, size_t w
         to.margin = isnan(margin) ? PF_TRACK_MARGIN : margin;
         to.predict = 0;
         to.refresh = 0;
+        to.max_followed = PF_TRACKER_MAX_FOLLOWED;
         pf_tracker *tracker;
         st = pf_tracker_new(detector, &to, &tracker);
         if (st != PF_OK)
             return st;
-        st = pf_tracker_follow(tracker, &last, width, height);
+        st = pf_tracker_follow(tracker, last, n_last, width, height);
         if (st == PF_OK)
             st = pf_tracker_detect(tracker, &view, &o, out);
         pf_tracker_stats ts;

@@ -113,8 +113,9 @@
        * maxMissing, threshold, confidenceWeight, maxObjects, step, cascade, exact, minRigidity,
        * searchRigidity, minEdgeSupport, refineRadius, heatmap (and the heatmap's colour range: heatmapRange [lo, hi],
        * default [-0.8, 1]); window {x, y, width, height}: candidates only there (the core's
-       * roi_*). Video: track, an object of the last frame's result (same size frames), looks
-       * for each of its points only near where it was, on its level (pf_detect_options_track;
+       * roi_*). Video: track, an object of the last frame's result or an array of them (at
+       * most 8; same size frames), looks for each one's points only near where they were, on
+       * its level (pf_detect_options_track;
        * trackMargin, how far a point may move, times the frame's shorter side: default the
        * library's PF_TRACK_MARGIN, 0.12), many times faster than the whole frame; when that
        * finds nothing, once more twice as far, then at the whole frame (pf_tracker's looks).
@@ -144,16 +145,18 @@
               values[optionIndex.get(['roi_x', 'roi_y', 'roi_width', 'roi_height'][i])] = Number(v);
             });
           }
-          const track = opts.track ? opts.track.points : [];
-          const trackPtr = alloc(16 * track.length);
-          new Float64Array(buffer()).set(track.flat().map(Number), trackPtr / 8);
+          // The objects followed: each its point count, level size and points, x then y.
+          const followed = opts.track ? [].concat(opts.track) : [];
+          const track = followed.flatMap((o) => [o.points.length, Number(o.levelSize),
+            ...o.points.flat().map(Number)]);
+          const trackPtr = alloc(8 * track.length);
+          new Float64Array(buffer()).set(track, trackPtr / 8);
           const windowPtr = alloc(40);
           const pixels = alloc(width * height * 4);
           const outPtr = alloc(4);
           new Float64Array(buffer()).set(values, optsPtr / 8);
           u8().set(data.subarray(0, width * height * 4), pixels);
           check(M._pfw_detect(det, pixels, width, height, optsPtr, trackPtr, track.length,
-            opts.track ? Number(opts.track.levelSize) : 0,
             opts.trackMargin === undefined ? NaN : Number(opts.trackMargin), windowPtr, outPtr), 'detect');
           const res = u32()[outPtr / 4];
           try {

@@ -553,10 +553,10 @@
     return result;
   }
 
-  // A video's frames: after a frame with a cube, the next looks for it only near where it was,
-  // on its level, then twice as far, then at the whole frame (the library's pf_tracker, one
-  // frame at a time, as the frames go to a pool of workers); the whole frame every
-  // TRACK_REFRESH frames for others.
+  // A video's frames: after a frame with cubes, the next looks for each only near where it
+  // was, on its level, then twice as far; at the whole frame when none is found (the
+  // library's pf_tracker, one frame at a time, as the frames go to a pool of workers); the
+  // whole frame every TRACK_REFRESH frames for others.
   function tracker(enabled) {
     let last = null, since = 0;
     return {
@@ -569,7 +569,8 @@
         return {track: last};
       },
       heard(result) {
-        last = result.objects.length > 0 ? result.objects[0] : null;
+        // Every cube of the frame (the library follows up to 8), best first.
+        last = result.objects.length > 0 ? result.objects.slice(0, 8) : null;
       },
     };
   }

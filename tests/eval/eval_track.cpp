@@ -9,8 +9,8 @@
 // not one of that scene's cubes is a false track. One thread.
 // Then videos: from the same first frames, SEQ_FRAMES - 1 more of a pan of v pixels a frame
 // each way that turns back at the scene's edges, through pf_tracker with each of its
-// policies; a frame counts where 5 of the cube's corners are in view, and is right where the
-// tracker's best object is.
+// policies; a frame counts where 5 of the cube's corners are in view, and is right where one
+// of the tracker's objects is that cube, false where one is no cube of the scene.
 //   eval_track [--model FILE] [--scenes N] [--shift D]... [--speed V]...   (default 400
 //   scenes, shifts 4, 8, 16 and 24: the last beyond PF_TRACK_MARGIN's 29 px; speeds 8 and 24)
 #include <chrono>
@@ -225,7 +225,7 @@ int main(int argc, char **argv)
                 pf_tracker *tr;
                 pf_detections *r;
                 if (pf_tracker_new(det, &to, &tr) != PF_OK ||
-                    pf_tracker_follow(tr, &r0->objects[0], FRAME_W, FRAME_H) != PF_OK)
+                    pf_tracker_follow(tr, r0->objects, 1, FRAME_W, FRAME_H) != PF_OK)
                     return 1;
                 int x = ORIGIN_X, y = ORIGIN_Y, vx = s & 1 ? speeds[k] : -speeds[k], vy = s & 2 ? speeds[k] : -speeds[k];
                 for (int f = 1; f < SEQ_FRAMES; f++) {
@@ -254,11 +254,13 @@ int main(int argc, char **argv)
                         p.whole += after.whole_looks - before.whole_looks;
                         p.looks += after.whole_looks + after.tracked_looks + after.retried_looks -
                                    before.whole_looks - before.tracked_looks - before.retried_looks;
-                        if (r->n_objects > 0) {
-                            const bool ok = right(r->objects[0], truth, x, y, cube);
-                            p.right += ok;
-                            p.wrong += !ok && which(r->objects[0], truth, x, y) < 0;
+                        bool ok = false, wrong = false;
+                        for (size_t q = 0; q < r->n_objects; q++) {
+                            ok = ok || right(r->objects[q], truth, x, y, cube);
+                            wrong = wrong || which(r->objects[q], truth, x, y) < 0;
                         }
+                        p.right += ok;
+                        p.wrong += wrong;
                     }
                     pf_detections_free(r);
                 }

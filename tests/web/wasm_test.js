@@ -120,7 +120,8 @@ test('windows and tracking match the native tool', {skip: !fs.existsSync(MODEL) 
     assert.ok(first.objects.length > 0, 'the demo scene holds a cube');
     assert.equal(first.tracked, false);
     assert.deepEqual(first.window, {x: 0, y: 0, width: 640, height: 480});
-    const next = det.detect(pixels, {track: first.objects[0], heatmap: true});
+    // Followed as the tool's --track follows them: up to 4 of the frame's objects.
+    const next = det.detect(pixels, {track: first.objects.slice(0, 4), heatmap: true});
     const [wantFirst, wantNext] = native('--track', file, file);
     assertSameObjects('first frame', first.objects, wantFirst);
     assertSameObjects('tracked frame', next.objects, wantNext);
@@ -147,6 +148,19 @@ test('windows and tracking match the native tool', {skip: !fs.existsSync(MODEL) 
     const gap = Math.max(...again.objects[0].points.map(([x, y]) =>
       Math.min(...first.objects[0].points.map(([u, v]) => Math.hypot(x - u, y - v)))));
     assert.ok(gap < 3, `the cube found again ${gap.toFixed(2)} px away`);
+    // An array of objects is followed as a set, each looked for near where it was: here the
+    // frame's own objects, each found again (none twice), best first.
+    const all = det.detect(pixels, {track: first.objects});
+    assert.equal(all.look, 'tracked');
+    assert.ok(all.objects.length >= 1 && all.objects.length <= first.objects.length);
+    for (const o of all.objects) {
+      const off = Math.min(...first.objects.map((f) => Math.max(...o.points.map(([x, y], j) =>
+        Math.hypot(x - f.points[j][0], y - f.points[j][1])))));
+      assert.ok(off < 3, `a followed object ${off.toFixed(2)} px from the frame's`);
+    }
+    for (let i = 1; i < all.objects.length; i++) assert.ok(all.objects[i - 1].score >= all.objects[i].score);
+    assert.equal(statusOf(() => det.detect(pixels, {track: new Array(9).fill(first.objects[0])})), 2);
+    assert.equal(statusOf(() => det.detect(pixels, {track: [first.objects[0], {points: [], levelSize: 80}]})), 2);
     const inWindow = det.detect(pixels, {window: {x: 300, y: 0, width: 340, height: 240}});
     assertSameObjects('window', inWindow.objects, native('--window', '300,0,340,240', file)[0]);
     assert.ok(inWindow.objects.length > 0);
