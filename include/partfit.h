@@ -1298,7 +1298,7 @@ PF_API enum pf_status pf_detect_options_track(const pf_detector *detector,
  * pf_tracker_detect() gives the detections of the looks that found something, as pf_detect
  * does: each look's best object (none twice: two followed objects that come upon the same
  * one give it once), best first; their candidates, levels and times; the heatmap of the best
- * object's look. When nothing is found, the last look's. options are the caller's (NULL: the
+ * object's look. Otherwise the whole frame's look's. options are the caller's (NULL: the
  * defaults), the following's fields set by the tracker. The detector must outlive the
  * tracker, which is one video's: one thread at a time. On an error nothing changes, *out is
  * NULL.
@@ -1337,7 +1337,7 @@ PF_API void pf_tracker_options_default(pf_tracker_options *options);
 PF_API enum pf_status pf_tracker_new(const pf_detector *detector,
                                      const pf_tracker_options *options, pf_tracker **out);
 PF_API void pf_tracker_free(pf_tracker *tracker);
-/* Forgets the object followed (a cut in the video): the next frame is looked at whole. */
+/* Forgets the objects followed (a cut in the video): the next frame is looked at whole. */
 PF_API void pf_tracker_reset(pf_tracker *tracker);
 /* Follows these objects (the first max_followed of them; those only; n 0: none, as after a
  * reset), found in a frame of width x height (pf_detect's, or the caller's own choice), from

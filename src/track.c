@@ -76,7 +76,7 @@ void pf_tracker_reset(pf_tracker *tracker)
 {
     if (!tracker)
         return;
-    tracker->n_followed = 0;
+    tracker->n_followed = tracker->stats.n_followed = 0;
     tracker->since_whole = 0;
 }
 
@@ -101,7 +101,7 @@ enum pf_status pf_tracker_follow(pf_tracker *tracker, const pf_object *objects, 
     memset(tracker->followed, 0, sizeof tracker->followed);
     for (size_t i = 0; i < n; i++)
         tracker->followed[i].object = objects[i];
-    tracker->n_followed = n;
+    tracker->n_followed = tracker->stats.n_followed = n;
     tracker->width = width;
     tracker->height = height;
     tracker->since_whole = 0;

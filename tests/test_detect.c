@@ -1065,7 +1065,80 @@ static pf_detector *with_reranker(const pf_detector *base, const pf_svm_model *r
     return detector_from(&desc, want);
 }
 
-/* A bundle with a re-ranker: round trip, checks, and what it does to the candidates. */
+/* ---- pf_tracker: frames of a pan over a rendered scene ---------------------------------- */
+
+/* Frame t of a pan of (vx, vy) px a frame over a w-wide RGB scene: 320 x 240. */
+static pf_image_view pan_frame(const uint8_t *px, size_t w, int t, int vx, int vy)
+{
+    pf_image_view f = {px + ((size_t)(t * vy) * w + (size_t)(t * vx)) * 3, 320, 240, w * 3, PF_RGB8};
+    return f;
+}
+
+/* A pan's scenes: w x h, cubes in every one. */
+static pf_synth_params pan_params(size_t w, size_t h)
+{
+    pf_synth_params sp;
+    pf_synth_params_default(&sp);
+    sp.width = w;
+    sp.height = h;
+    sp.p_empty = sp.p_impossible = 0;
+    return sp;
+}
+
+/* A truth object as a frame whose origin is at (dx, dy) sees it. */
+static pf_synth_object moved_by(const pf_synth_object *o, double dx, double dy)
+{
+    pf_synth_object m = *o;
+    for (int j = 0; j < 7; j++) {
+        m.corners[j][0] -= dx;
+        m.corners[j][1] -= dy;
+    }
+    return m;
+}
+
+/* What a test wants of the whole look at a frame of a pan whose origin is at (dx, dy). */
+typedef int (*pan_check)(const pf_detections *r, const pf_synth_truth *truth, int dx, int dy,
+                         void *state);
+
+/* The first seed in [from, to) whose scene passes check in each of a pan's frames, detected
+ * whole (so that a whole look would do as well: what the tests compare is the looks); its
+ * truth in *truth, its first frame's detections in *first. */
+static uint64_t find_pan_scene(const pf_detector *d, const pf_synth_params *sp, uint8_t *px,
+                               uint64_t from, uint64_t to, int frames, int vx, int vy,
+                               pan_check check, void *state, pf_synth_truth *truth,
+                               pf_detections **first)
+{
+    for (uint64_t seed = from; seed < to; seed++) {
+        assert_int_equal(pf_synth_render(sp, seed, PF_RGB8, px, sp->width * 3, truth), PF_OK);
+        int all = 1;
+        *first = NULL;
+        for (int t = 0; t < frames && all; t++) {
+            pf_image_view f = pan_frame(px, sp->width, t, vx, vy);
+            pf_detections *r;
+            assert_int_equal(pf_detect(d, &f, NULL, &r), PF_OK);
+            all = check(r, truth, t * vx, t * vy, state);
+            if (all && t == 0)
+                *first = r;
+            else
+                pf_detections_free(r);
+        }
+        if (all)
+            return seed;
+        pf_detections_free(*first);
+    }
+    fail_msg("no scene from %llu to %llu", (unsigned long long)from, (unsigned long long)to);
+    return 0;
+}
+
+/* The scene's only cube is the best object, within a tenth of its size. */
+static int best_is_the_cube(const pf_detections *r, const pf_synth_truth *truth, int dx, int dy,
+                            void *state)
+{
+    (void)state;
+    pf_synth_object moved = moved_by(&truth->objects[0], dx, dy);
+    return r->n_objects > 0 && corner_error(&r->objects[0], &moved) < 0.1 * truth->objects[0].size;
+}
+
 /* pf_tracker on a pan faster than the margin: 24 px right and 18 down a frame (30 px, beyond
  * PF_TRACK_MARGIN's 28.8 at 320 x 240). A look where the cube was finds nothing; the
  * tracker's second look, twice as far, finds it; predicting, the motion keeps it in the first
@@ -1075,44 +1148,16 @@ static void test_tracker(void **state)
     (void)state;
     pf_detector *d = load_default();
     enum { FRAMES = 5, VX = 24, VY = 18, W = 320 + VX * (FRAMES - 1), H = 240 + VY * (FRAMES - 1) };
-    pf_synth_params sp;
-    pf_synth_params_default(&sp);
-    sp.width = W;
-    sp.height = H;
+    pf_synth_params sp = pan_params(W, H);
     sp.max_cubes = 1;
-    sp.p_empty = sp.p_cut = sp.p_impossible = 0;
+    sp.p_cut = 0;
     uint8_t *px = malloc((size_t)W * H * 3);
     assert_non_null(px);
     pf_synth_truth truth;
-    /* A scene whose cube pf_detect finds in every frame of the pan, detected whole (so that a
-     * look at the whole frame would do as well: what differs is the looks). From 811000 on
-     * the first is 811055; the search starts near it to save time. */
-    pf_detections *first = NULL;
-    uint64_t seed = 811050;
-    for (; seed < 811100 && !first; seed++) {
-        assert_int_equal(pf_synth_render(&sp, seed, PF_RGB8, px, W * 3, &truth), PF_OK);
-        int all = 1;
-        for (int t = 0; t < FRAMES && all; t++) {
-            pf_image_view f = {px + ((size_t)(t * VY) * W + (size_t)(t * VX)) * 3, 320, 240, W * 3, PF_RGB8};
-            pf_synth_object moved = truth.objects[0];
-            for (int j = 0; j < 7; j++) {
-                moved.corners[j][0] -= t * VX;
-                moved.corners[j][1] -= t * VY;
-            }
-            pf_detections *r;
-            assert_int_equal(pf_detect(d, &f, NULL, &r), PF_OK);
-            all = r->n_objects > 0 && corner_error(&r->objects[0], &moved) < 0.1 * truth.objects[0].size;
-            if (all && t == 0)
-                first = r;
-            else
-                pf_detections_free(r);
-        }
-        if (!all) {
-            pf_detections_free(first);
-            first = NULL;
-        }
-    }
-    assert_non_null(first);
+    /* From 811000 on the first such scene is 811055; the search starts near it to save time. */
+    pf_detections *first;
+    const uint64_t seed = find_pan_scene(d, &sp, px, 811050, 811100, FRAMES, VX, VY,
+                                         best_is_the_cube, NULL, &truth, &first);
 
     /* The tracker with no second look, then the default (a second look), then predicting. */
     for (int policy = 0; policy < 3; policy++) {
@@ -1129,12 +1174,8 @@ static void test_tracker(void **state)
         pf_object last = first->objects[0];
         int right = 0, tracked_frames = 0;
         for (int t = 1; t < FRAMES; t++) {
-            pf_image_view f = {px + ((size_t)(t * VY) * W + (size_t)(t * VX)) * 3, 320, 240, W * 3, PF_RGB8};
-            pf_synth_object moved = truth.objects[0];
-            for (int j = 0; j < 7; j++) {
-                moved.corners[j][0] -= t * VX;
-                moved.corners[j][1] -= t * VY;
-            }
+            pf_image_view f = pan_frame(px, W, t, VX, VY);
+            pf_synth_object moved = moved_by(&truth.objects[0], t * VX, t * VY);
             pf_detections *r;
             assert_int_equal(pf_tracker_detect(tr, &f, NULL, &r), PF_OK);
             check_objects(r, 320, 240);
@@ -1161,7 +1202,7 @@ static void test_tracker(void **state)
         print_message("tracker (%s), seed %llu, 24 + 18 px a frame: %d of %d frames right, %zu whole, "
                       "%zu tracked and %zu second looks\n",
                       policy == 0 ? "no second look" : policy == 1 ? "default" : "predicting",
-                      (unsigned long long)(seed - 1), right, FRAMES - 1, st.whole_looks,
+                      (unsigned long long)seed, right, FRAMES - 1, st.whole_looks,
                       st.tracked_looks, st.retried_looks);
         if (policy == 0) {
             /* Beyond the margin every look near the last place is empty: the whole frame each
@@ -1292,48 +1333,36 @@ static int truth_cube(const pf_object *o, const pf_synth_truth *t, double ox, do
     return -1;
 }
 
-/* pf_tracker follows every cube of a frame (up to max_followed), each in its own look. */
+/* The two best objects are two of the scene's cubes, the first frame's two (pair, which the
+ * first frame sets). */
+static int two_same_cubes(const pf_detections *r, const pf_synth_truth *truth, int dx, int dy,
+                          void *state)
+{
+    int *pair = state;
+    const int a = r->n_objects > 1 ? truth_cube(&r->objects[0], truth, dx, dy) : -1;
+    const int b = r->n_objects > 1 ? truth_cube(&r->objects[1], truth, dx, dy) : -1;
+    if (dx == 0 && dy == 0)
+        pair[0] = a, pair[1] = b;
+    return a >= 0 && b >= 0 && a != b && (a == pair[0] || a == pair[1]) && (b == pair[0] || b == pair[1]);
+}
+
+/* pf_tracker follows every cube of a frame (up to max_followed), each in its own look: a
+ * scene whose whole looks find the same two cubes in every frame of its pan. */
 static void test_tracker_several(void **state)
 {
     (void)state;
     pf_detector *d = load_default();
     enum { FRAMES = 5, VX = 8, VY = 6, W = 320 + VX * (FRAMES - 1), H = 240 + VY * (FRAMES - 1) };
-    pf_synth_params sp;
-    pf_synth_params_default(&sp);
-    sp.width = W;
-    sp.height = H;
+    pf_synth_params sp = pan_params(W, H);
     sp.min_cubes = 2;
-    sp.p_empty = sp.p_impossible = 0;
     uint8_t *px = malloc((size_t)W * H * 3);
     assert_non_null(px);
     pf_synth_truth truth;
-    /* The first scene (from 812000 on) in each frame of whose pan the whole look finds two of
-     * its cubes, the same two: 812277; the search starts near it to save time. */
-    pf_detections *first = NULL;
-    uint64_t seed = 812270;
-    for (; seed < 812600 && !first; seed++) {
-        assert_int_equal(pf_synth_render(&sp, seed, PF_RGB8, px, W * 3, &truth), PF_OK);
-        int pair[2] = {-1, -1}, all = 1;
-        for (int t = 0; t < FRAMES && all; t++) {
-            pf_image_view f = {px + ((size_t)(t * VY) * W + (size_t)(t * VX)) * 3, 320, 240, W * 3, PF_RGB8};
-            pf_detections *r;
-            assert_int_equal(pf_detect(d, &f, NULL, &r), PF_OK);
-            int a = r->n_objects > 1 ? truth_cube(&r->objects[0], &truth, t * VX, t * VY) : -1;
-            int b = r->n_objects > 1 ? truth_cube(&r->objects[1], &truth, t * VX, t * VY) : -1;
-            if (t == 0)
-                pair[0] = a, pair[1] = b;
-            all = a >= 0 && b >= 0 && a != b && (a == pair[0] || a == pair[1]) && (b == pair[0] || b == pair[1]);
-            if (all && t == 0)
-                first = r;
-            else
-                pf_detections_free(r);
-        }
-        if (!all) {
-            pf_detections_free(first);
-            first = NULL;
-        }
-    }
-    assert_non_null(first);
+    /* From 812000 on the first such scene is 812277; the search starts near it to save time. */
+    int pair[2] = {-1, -1};
+    pf_detections *first;
+    const uint64_t seed = find_pan_scene(d, &sp, px, 812270, 812600, FRAMES, VX, VY,
+                                         two_same_cubes, pair, &truth, &first);
     for (size_t max = 1; max <= 4; max += 3) {
         pf_tracker_options to;
         pf_tracker_options_default(&to);
@@ -1342,13 +1371,13 @@ static void test_tracker_several(void **state)
         pf_tracker *tr;
         assert_int_equal(pf_tracker_new(d, &to, &tr), PF_OK);
         pf_detections *r;
-        pf_image_view f0 = {px, 320, 240, W * 3, PF_RGB8};
+        pf_image_view f0 = pan_frame(px, W, 0, VX, VY);
         assert_int_equal(pf_tracker_detect(tr, &f0, NULL, &r), PF_OK);
         assert_int_equal(r->n_objects, first->n_objects); /* a whole look: pf_detect's */
         pf_detections_free(r);
         size_t cubes_seen = 0;
         for (int t = 1; t < FRAMES; t++) {
-            pf_image_view f = {px + ((size_t)(t * VY) * W + (size_t)(t * VX)) * 3, 320, 240, W * 3, PF_RGB8};
+            pf_image_view f = pan_frame(px, W, t, VX, VY);
             assert_int_equal(pf_tracker_detect(tr, &f, NULL, &r), PF_OK);
             check_objects(r, 320, 240);
             pf_tracker_stats st;
@@ -1370,7 +1399,7 @@ static void test_tracker_several(void **state)
         pf_tracker_stats st;
         pf_tracker_get_stats(tr, &st);
         print_message("tracker, seed %llu, following up to %zu: %zu cubes seen in %d frames, "
-                      "%zu whole and %zu tracked looks\n", (unsigned long long)(seed - 1), max,
+                      "%zu whole and %zu tracked looks\n", (unsigned long long)seed, max,
                       cubes_seen, FRAMES - 1, st.whole_looks, st.tracked_looks);
         assert_int_equal(st.whole_looks, 1); /* the first frame's */
         /* Each followed cube is kept in every frame: one a frame, or two. */
@@ -1382,6 +1411,7 @@ static void test_tracker_several(void **state)
     pf_detector_free(d);
 }
 
+/* A bundle with a re-ranker: round trip, checks, and what it does to the candidates. */
 static void test_reranker(void **state)
 {
     (void)state;

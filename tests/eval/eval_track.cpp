@@ -10,7 +10,8 @@
 // Then videos: from the same first frames, SEQ_FRAMES - 1 more of a pan of v pixels a frame
 // each way that turns back at the scene's edges, through pf_tracker with each of its
 // policies; a frame counts where 5 of the cube's corners are in view, and is right where one
-// of the tracker's objects is that cube, false where one is no cube of the scene.
+// of the tracker's objects is that cube, false where one is no cube of the scene. And of every
+// cube in view in those frames (the scenes' others too), the share one of the objects is.
 //   eval_track [--model FILE] [--scenes N] [--shift D]... [--speed V]...   (default 400
 //   scenes, shifts 4, 8, 16 and 24: the last beyond PF_TRACK_MARGIN's 29 px; speeds 8 and 24)
 #include <chrono>
@@ -96,7 +97,8 @@ struct Policy {
     const char *name;
     double retry;
     int predict;
-    int frames = 0, right = 0, wrong = 0;
+    size_t max_followed;
+    int frames = 0, right = 0, wrong = 0, cubes_in_view = 0, cubes_kept = 0;
     size_t whole = 0, looks = 0;
     double ms = 0;
 };
@@ -136,10 +138,11 @@ int main(int argc, char **argv)
         }
     // The policies side by side: the plain follow (the look near where the cube was, the
     // whole frame when it finds nothing: the tracker without its second look), the tracker
-    // (its defaults: a second look twice as far), and the tracker predicting the motion.
+    // (its defaults: a second look twice as far, up to 4 objects followed), the tracker
+    // predicting the motion, and the tracker following one object only.
     std::vector<std::vector<Policy>> policies(speeds.size());
     for (auto &p : policies)
-        p = {{"plain", 0, 0}, {"tracker", 2, 0}, {"predicting", 2, 1}};
+        p = {{"plain", 0, 0, 4}, {"tracker", 2, 0, 4}, {"predicting", 2, 1, 4}, {"one", 2, 0, 1}};
     for (int d : shifts)
         if (d < 0 || d > ORIGIN_Y) {
             fprintf(stderr, "eval_track: shifts from 0 to %d\n", ORIGIN_Y);
@@ -222,10 +225,11 @@ int main(int argc, char **argv)
                 pf_tracker_options_default(&to);
                 to.retry_scale = p.retry;
                 to.predict = p.predict;
+                to.max_followed = p.max_followed;
                 pf_tracker *tr;
                 pf_detections *r;
                 if (pf_tracker_new(det, &to, &tr) != PF_OK ||
-                    pf_tracker_follow(tr, r0->objects, 1, FRAME_W, FRAME_H) != PF_OK)
+                    pf_tracker_follow(tr, r0->objects, r0->n_objects, FRAME_W, FRAME_H) != PF_OK)
                     return 1;
                 int x = ORIGIN_X, y = ORIGIN_Y, vx = s & 1 ? speeds[k] : -speeds[k], vy = s & 2 ? speeds[k] : -speeds[k];
                 for (int f = 1; f < SEQ_FRAMES; f++) {
@@ -262,6 +266,17 @@ int main(int argc, char **argv)
                         p.right += ok;
                         p.wrong += wrong;
                     }
+                    // Every cube in view, the first frame's best or not.
+                    for (size_t i = 0; i < truth.n_objects; i++) {
+                        if (!findable(truth.objects[i], x, y))
+                            continue;
+                        p.cubes_in_view++;
+                        for (size_t q = 0; q < r->n_objects; q++)
+                            if (right(r->objects[q], truth, x, y, (int)i)) {
+                                p.cubes_kept++;
+                                break;
+                            }
+                    }
                     pf_detections_free(r);
                 }
                 pf_tracker_free(tr);
@@ -291,6 +306,9 @@ int main(int argc, char **argv)
             printf("track.video%d.%s.whole_looks %.3f\n", speeds[k], p.name, p.whole / n);
             printf("track.video%d.%s.looks %.3f\n", speeds[k], p.name, p.looks / n);
             printf("track.video%d.%s.ms %.1f\n", speeds[k], p.name, p.ms / n);
+            printf("track.video%d.%s.cubes_in_view %d\n", speeds[k], p.name, p.cubes_in_view);
+            printf("track.video%d.%s.cubes_kept %.4f\n", speeds[k], p.name,
+                   p.cubes_in_view ? (double)p.cubes_kept / p.cubes_in_view : 0);
         }
     pf_detector_free(det);
     return 0;
