@@ -277,13 +277,12 @@ enum pf_status pf_tracker_detect(pf_tracker *t, const pf_image_view *frame,
     const int refresh = !following || (t->options.refresh > 0 && t->since_whole + 1 >= t->options.refresh);
     pf_detections *r = NULL;
     merged m = {NULL, {0}};
-    enum pf_look look = PF_LOOK_WHOLE, best_look = PF_LOOK_WHOLE;
+    enum pf_look look = PF_LOOK_WHOLE; /* the best object's look, and its options */
     pf_detect_options best_used = base;
-    size_t whole = 0;
     enum pf_status st = PF_OK;
     if (refresh) {
         st = pf_detect(t->detector, frame, &base, &r);
-        whole++;
+        t->stats.whole_looks++;
     }
     if (st == PF_OK && following && !found(r)) {
         for (size_t i = 0; i < t->n_followed && st == PF_OK; i++) {
@@ -294,8 +293,8 @@ enum pf_status pf_tracker_detect(pf_tracker *t, const pf_image_view *frame,
             if (st == PF_OK && tried) {
                 const double best = found(m.r) ? m.r->objects[0].score : -INFINITY;
                 st = merge(&m, tried, i);
-                if (st == PF_OK && m.r->objects[0].score > best) { /* the best object's look */
-                    best_look = kind;
+                if (st == PF_OK && m.r->objects[0].score > best) {
+                    look = kind;
                     best_used = used;
                 }
             }
@@ -305,11 +304,10 @@ enum pf_status pf_tracker_detect(pf_tracker *t, const pf_image_view *frame,
             pf_detections_free(r);
             r = m.r;
             m.r = NULL;
-            look = best_look;
         } else if (st == PF_OK && !r) {
             /* Every one lost: the whole frame, for them or for others. */
             st = pf_detect(t->detector, frame, &base, &r);
-            whole++;
+            t->stats.whole_looks++;
         }
     }
     pf_detections_free(m.r);
@@ -337,16 +335,14 @@ enum pf_status pf_tracker_detect(pf_tracker *t, const pf_image_view *frame,
     t->n_followed = n_next;
     t->width = frame->width;
     t->height = frame->height;
-    t->since_whole = whole ? 0 : t->since_whole + 1;
+    t->since_whole = t->stats.whole_looks > before.whole_looks ? 0 : t->since_whole + 1;
     t->stats.frames++;
-    t->stats.whole_looks += whole;
     t->stats.last_look = look;
     t->stats.n_followed = n_next;
-    const pf_detect_options *used = look == PF_LOOK_WHOLE ? &base : &best_used;
-    t->stats.roi_x = used->roi_x;
-    t->stats.roi_y = used->roi_y;
-    t->stats.roi_width = used->roi_width;
-    t->stats.roi_height = used->roi_height;
+    t->stats.roi_x = best_used.roi_x;
+    t->stats.roi_y = best_used.roi_y;
+    t->stats.roi_width = best_used.roi_width;
+    t->stats.roi_height = best_used.roi_height;
     *out = r;
     return PF_OK;
 }
