@@ -1180,6 +1180,10 @@ typedef struct pf_detect_options {
     double max_search_fits;     /* > 0: each level's search may evaluate at most this many fits,
                                    else pf_detect returns PF_ERR_LIMIT (the search's max_fits);
                                    for bundles one does not trust. Default 0: no limit */
+    size_t level;               /* 0 (default): every level of the pyramid; i >= 1: the i-th
+                                   only (1 the largest objects'; pf_detections' pyramid_levels
+                                   says how many there are), to spread a whole look over
+                                   frames (pf_tracker_options' spread). Beyond the last: none */
     size_t roi_x, roi_y, roi_width, roi_height; /* a window of the image, in pixels: candidates
                                    are taken only within it, and each level's heatmap is
                                    computed only there and half a patch around (whose pixels
@@ -1243,7 +1247,10 @@ typedef struct pf_detections {
                                    heatmap (0, 0 but with a window, which gets its cells only): */
     size_t heatmap_x0, heatmap_y0; /* pixel (i, j) holds the margin at image pixel
                                    ((k (i + x0) + .5) / s - .5, (k (j + y0) + .5) / s - .5) */
-    size_t n_levels;
+    size_t n_levels;            /* levels looked at */
+    size_t pyramid_levels;      /* levels this image's pyramid has for these sizes (what
+                                   pf_detect_options' level counts; a window may leave some
+                                   of them out) */
     pf_detect_timing timing;
 } pf_detections;
 
@@ -1260,7 +1267,7 @@ PF_API void pf_detections_free(pf_detections *detections);
  * is how far a point may have moved, a fraction of the frame's shorter side. options (the caller's, e.g.
  * its defaults) get:
  *   - a window (roi_*): the object's points' box grown by that much each side, cut to the
- *     image; min_size = max_size = the object's level;
+ *     image; min_size = max_size = the object's level (and level 0: that one);
  *   - the object's points and that radius (track_*): its model point j may only be a
  *     candidate within the radius of where point j was, so the search weighs readings of the
  *     same object only; it then reports what scores track_threshold (PF_TRACK_THRESHOLD,
@@ -1319,6 +1326,11 @@ typedef struct pf_tracker_options {
                                    (0: only when every object is lost); default 15 */
     size_t max_followed;        /* objects followed at most, 1 to PF_TRACKER_MAX_FOLLOWED; each
                                    costs a look a frame; default 4 */
+    int spread;                 /* 1: a whole look takes one pyramid level (pf_detect_options'
+                                   level): when every followed object is lost, the best one's;
+                                   else the next one in turn (with three levels about a third
+                                   of the cost, an object in view found up to three whole
+                                   looks later). 0 (default): every level each time */
 } pf_tracker_options;
 
 enum pf_look { PF_LOOK_WHOLE = 0, PF_LOOK_TRACKED, PF_LOOK_RETRIED };
@@ -1330,6 +1342,7 @@ typedef struct pf_tracker_stats {
     size_t roi_x, roi_y, roi_width, roi_height; /* its window (pf_detect_options' roi_*; a
                                    whole look's are the caller's options') */
     size_t n_followed;          /* objects followed into the next frame */
+    size_t whole_level;         /* the level of the last whole look (from 1; 0: every level) */
 } pf_tracker_stats;
 
 PF_API void pf_tracker_options_default(pf_tracker_options *options);

@@ -616,6 +616,7 @@ void pf_detect_options_default(pf_detect_options *o)
     o->refine_radius = 3;
     o->threads = 1;
     o->max_search_fits = 0;
+    o->level = 0;
     o->roi_x = o->roi_y = o->roi_width = o->roi_height = 0;
     o->track_n_points = 0;
     memset(o->track_points, 0, sizeof o->track_points);
@@ -647,6 +648,7 @@ static enum pf_status check_options(const pf_detect_options *o)
         !(o->min_edge_support >= 0 && o->min_edge_support <= 1) ||
         !(o->refine_radius == 0 || (o->refine_radius >= 1 && o->refine_radius <= 64)) ||
         o->threads == 0 || o->threads > MAX_THREADS || !(o->max_search_fits >= 0) ||
+        o->level > 1000 ||
         o->track_n_points > PF_MAX_PARTS ||
         (o->track_n_points > 0 && !(o->track_radius > 0 && o->track_radius < 1e7)) ||
         isnan(o->track_threshold) || o->track_threshold == INFINITY ||
@@ -1532,6 +1534,7 @@ enum pf_status pf_detect_options_track(const pf_detector *d, const pf_object *pr
     options->roi_width = (size_t)(x1 - x0) + 1;
     options->roi_height = (size_t)(y1 - y0) + 1;
     options->min_size = options->max_size = size;
+    options->level = 0; /* that one level */
     /* Each point is looked for only near where it was (run_level: its masks, threshold and
      * rigidity bar), so the search sees few assignments and every candidate may seed one. */
     options->track_n_points = previous->n_points;
@@ -1545,6 +1548,40 @@ enum pf_status pf_detect_options_track(const pf_detector *d, const pf_object *pr
     options->max_candidates = total < TRACK_CANDIDATES ? total : TRACK_CANDIDATES;
     options->extra_candidates = 0;
     return PF_OK;
+}
+
+/* The pixel size of the level for objects of `size` image pixels in a width x height image:
+ * 1, or 0 when there is no such level (too small, or enlarged beyond what adds detail), -1
+ * when neither is there one for any smaller size (too large). */
+static int level_dims(const pf_detector *d, size_t width, size_t height, double size, size_t *w,
+                      size_t *h)
+{
+    const double scale = d->train_size / size;
+    if (scale > MAX_UPSCALE)
+        return 0; /* enlarging further adds no detail, only cost */
+    *w = (size_t)lround((double)width * scale);
+    *h = (size_t)lround((double)height * scale);
+    const size_t patch = (size_t)d->feature_params.patch_size;
+    if (*w < patch || *h < patch)
+        return 0;
+    return *w > PF_IMAGE_MAX_SIDE || *h > PF_IMAGE_MAX_SIDE ? -1 : 1;
+}
+
+size_t pf__pyramid_level_of(const pf_detector *d, const pf_detect_options *o, size_t width,
+                            size_t height, double level_size)
+{
+    const double shorter = (double)(width < height ? width : height);
+    size_t index = 0;
+    for (double size = o->max_size * shorter; size >= o->min_size * shorter * 0.999; size /= o->level_ratio) {
+        size_t w, h;
+        const int made = level_dims(d, width, height, size, &w, &h);
+        if (made < 0)
+            break;
+        index += (size_t)made;
+        if (made && fabs(size - level_size) <= 1e-9 * size)
+            return index;
+    }
+    return 0;
 }
 
 enum pf_status pf_detect(const pf_detector *d, const pf_image_view *view,
@@ -1588,14 +1625,15 @@ enum pf_status pf_detect(const pf_detector *d, const pf_image_view *view,
     size_t n_jobs = 0, cap_jobs = 0;
     for (double size = options->max_size * shorter; st == PF_OK && size >= options->min_size * shorter * 0.999;
          size /= options->level_ratio) {
-        double scale = d->train_size / size;
-        if (scale > MAX_UPSCALE)
-            continue; /* enlarging further adds no detail, only cost */
-        size_t w = (size_t)lround((double)gray->width * scale), h = (size_t)lround((double)gray->height * scale);
-        if (w < patch || h < patch)
+        size_t w, h;
+        const int made = level_dims(d, gray->width, gray->height, size, &w, &h);
+        if (made < 0)
+            break;
+        if (made == 0)
             continue;
-        if (w > PF_IMAGE_MAX_SIDE || h > PF_IMAGE_MAX_SIDE)
-            break; /* and every finer level too */
+        res->pyramid_levels++;
+        if (options->level > 0 && res->pyramid_levels != options->level)
+            continue;
         if (n_jobs == cap_jobs) {
             size_t cap = cap_jobs ? 2 * cap_jobs : 8;
             level_job *grown = realloc(jobs, cap * sizeof *grown);

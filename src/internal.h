@@ -32,6 +32,12 @@ void *pf__malloc(size_t n, size_t size);
 /* Wall-clock milliseconds from an arbitrary origin (C11 timespec_get), for stage timings. */
 double pf__now_ms(void);
 
+/* The index (from 1, pf_detect_options' level) of the pyramid level pf_detect makes for
+ * objects of level_size pixels (pf_object's) in a width x height image under these options'
+ * sizes; 0 when it makes none. */
+size_t pf__pyramid_level_of(const pf_detector *d, const pf_detect_options *o, size_t width,
+                            size_t height, double level_size);
+
 /* The whole of a file into a malloc'd buffer (*data, *size); PF_ERR_IO if it cannot be read,
  * PF_ERR_SIZE beyond max_bytes, PF_ERR_NOMEM. The buffer has one spare byte, set to NUL. */
 enum pf_status pf__read_file(const char *path, size_t max_bytes, char **data, size_t *size);

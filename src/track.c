@@ -22,6 +22,7 @@ struct pf_tracker {
     size_t n_followed;
     followed followed[PF_TRACKER_MAX_FOLLOWED];
     size_t since_whole;         /* frames since the last look at the whole frame */
+    size_t next_level;          /* spread: the level the next whole look takes (from 1) */
 };
 
 void pf_tracker_options_default(pf_tracker_options *o)
@@ -33,13 +34,15 @@ void pf_tracker_options_default(pf_tracker_options *o)
     o->predict = 0;
     o->refresh = 15;
     o->max_followed = 4;
+    o->spread = 0;
 }
 
 static int options_valid(const pf_tracker_options *o)
 {
     return o->margin > 0 && o->margin <= 1 &&
            (o->retry_scale == 0 || (o->retry_scale > 1 && o->retry_scale < 1e6)) &&
-           (o->predict == 0 || o->predict == 1) && o->max_followed >= 1 &&
+           (o->predict == 0 || o->predict == 1) && (o->spread == 0 || o->spread == 1) &&
+           o->max_followed >= 1 &&
            o->max_followed <= PF_TRACKER_MAX_FOLLOWED;
 }
 
@@ -63,6 +66,7 @@ enum pf_status pf_tracker_new(const pf_detector *detector, const pf_tracker_opti
         return PF_ERR_NOMEM;
     t->detector = detector;
     t->options = o;
+    t->next_level = 1;
     *out = t;
     return PF_OK;
 }
@@ -78,6 +82,7 @@ void pf_tracker_reset(pf_tracker *tracker)
         return;
     tracker->n_followed = tracker->stats.n_followed = 0;
     tracker->since_whole = 0;
+    tracker->next_level = 1;
 }
 
 enum pf_status pf_tracker_follow(pf_tracker *tracker, const pf_object *objects, size_t n,
@@ -259,6 +264,32 @@ static enum pf_status merge(merged *m, pf_detections *look, size_t from)
     return PF_OK;
 }
 
+/* A look at the whole frame: every level, or with spread one: the level `lost` (a followed
+ * object no look found, or NULL) was on, else the next in turn. */
+static enum pf_status look_whole(pf_tracker *t, const pf_image_view *frame,
+                                 const pf_detect_options *base, const pf_object *lost,
+                                 pf_detections **out)
+{
+    pf_detect_options o = *base;
+    size_t lost_level = 0;
+    if (t->options.spread) {
+        if (frame->width != t->width || frame->height != t->height)
+            t->next_level = 1; /* another pyramid */
+        if (lost)
+            lost_level = pf__pyramid_level_of(t->detector, base, frame->width, frame->height,
+                                              lost->level_size);
+        o.level = lost_level ? lost_level : t->next_level;
+    }
+    enum pf_status st = pf_detect(t->detector, frame, &o, out);
+    if (st != PF_OK)
+        return st;
+    t->stats.whole_looks++;
+    t->stats.whole_level = o.level;
+    if (t->options.spread && !lost_level)
+        t->next_level = o.level < (*out)->pyramid_levels ? o.level + 1 : 1;
+    return PF_OK;
+}
+
 enum pf_status pf_tracker_detect(pf_tracker *t, const pf_image_view *frame,
                                  const pf_detect_options *options, pf_detections **out)
 {
@@ -273,6 +304,7 @@ enum pf_status pf_tracker_detect(pf_tracker *t, const pf_image_view *frame,
     else
         pf_detect_options_default(&base);
     const pf_tracker_stats before = t->stats;
+    const size_t level_before = t->next_level;
     const int following = t->n_followed > 0 && frame->width == t->width && frame->height == t->height;
     const int refresh = !following || (t->options.refresh > 0 && t->since_whole + 1 >= t->options.refresh);
     pf_detections *r = NULL;
@@ -280,10 +312,8 @@ enum pf_status pf_tracker_detect(pf_tracker *t, const pf_image_view *frame,
     enum pf_look look = PF_LOOK_WHOLE; /* the best object's look, and its options */
     pf_detect_options best_used = base;
     enum pf_status st = PF_OK;
-    if (refresh) {
-        st = pf_detect(t->detector, frame, &base, &r);
-        t->stats.whole_looks++;
-    }
+    if (refresh)
+        st = look_whole(t, frame, &base, NULL, &r);
     if (st == PF_OK && following && !found(r)) {
         for (size_t i = 0; i < t->n_followed && st == PF_OK; i++) {
             pf_detect_options used;
@@ -305,15 +335,16 @@ enum pf_status pf_tracker_detect(pf_tracker *t, const pf_image_view *frame,
             r = m.r;
             m.r = NULL;
         } else if (st == PF_OK && !r) {
-            /* Every one lost: the whole frame, for them or for others. */
-            st = pf_detect(t->detector, frame, &base, &r);
-            t->stats.whole_looks++;
+            /* Every one lost: the whole frame, for them or for others (spread: on the level
+             * of the best of them). */
+            st = look_whole(t, frame, &base, &t->followed[0].object, &r);
         }
     }
     pf_detections_free(m.r);
     if (st != PF_OK) {
         pf_detections_free(r);
         t->stats = before;
+        t->next_level = level_before;
         return st; /* the tracker as it was */
     }
     /* What the next frame follows. A whole look's objects may be read in another order than

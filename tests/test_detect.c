@@ -567,6 +567,45 @@ static void test_pyramid_levels(void **state)
         assert_true(finer[k].x == usual->candidates[k].x && finer[k].y == usual->candidates[k].y);
         assert_true(finer[k].confidence == usual->candidates[k].confidence);
     }
+    assert_int_equal(usual->pyramid_levels, 3);
+    assert_int_equal(larger->pyramid_levels, 4);
+    /* One level at a time (a whole look spread over frames), on a scene with a cube: the same
+     * level, its candidates in the same order, and every object the whole pyramid reports
+     * found on one of them. */
+    pf_detections_free(usual);
+    free(px);
+    px = rendered_scene(73, 640, 480, &v);
+    o.max_size = 0.5625;
+    assert_int_equal(pf_detect(d, &v, &o, &usual), PF_OK);
+    assert_true(usual->n_objects > 0);
+    size_t at = 0, objects_found = 0;
+    for (size_t level = 1; level <= 4; level++) {
+        o.level = level;
+        pf_detections *one;
+        assert_int_equal(pf_detect(d, &v, &o, &one), PF_OK);
+        assert_int_equal(one->pyramid_levels, 3);
+        assert_int_equal(one->n_levels, level <= 3 ? 1 : 0); /* beyond the last: none */
+        assert_true(at + one->n_candidates <= usual->n_candidates);
+        for (size_t k = 0; k < one->n_candidates; k++) {
+            const pf_candidate *a = &one->candidates[k], *b = &usual->candidates[at + k];
+            assert_true(a->x == b->x && a->y == b->y && a->confidence == b->confidence && a->type == b->type);
+        }
+        at += one->n_candidates;
+        for (size_t i = 0; i < usual->n_objects; i++)
+            for (size_t q = 0; q < one->n_objects; q++)
+                if (one->objects[q].score == usual->objects[i].score &&
+                    !memcmp(one->objects[q].points, usual->objects[i].points, sizeof one->objects[q].points))
+                    objects_found++;
+        if (level > 3)
+            assert_true(one->n_objects == 0 && one->n_candidates == 0);
+        pf_detections_free(one);
+    }
+    assert_int_equal(at, usual->n_candidates);
+    assert_int_equal(objects_found, usual->n_objects);
+    o.level = 1001;
+    pf_detections *bad = (pf_detections *)(void *)&o;
+    assert_int_equal(pf_detect(d, &v, &o, &bad), PF_ERR_ARG);
+    assert_null(bad);
     pf_detections_free(usual);
     pf_detections_free(larger);
     free(px);
@@ -1313,6 +1352,127 @@ static void test_tracker(void **state)
     pf_detector_free(d);
 }
 
+/* pf_tracker's spread: each whole look takes one pyramid level, the next in turn. On an empty
+ * scene the levels go round (an error, or a frame of another size, does not move them on
+ * wrongly); a still cube that the whole pyramid finds is found within as many frames as
+ * there are levels, on the level pf_detect finds it on, and then followed. */
+static void test_tracker_spread(void **state)
+{
+    (void)state;
+    pf_detector *d = load_default();
+    pf_synth_params sp = pan_params(320, 240);
+    uint8_t *px = malloc((size_t)320 * 240 * 3);
+    assert_non_null(px);
+    pf_tracker_options to;
+    pf_tracker_options_default(&to);
+    assert_int_equal(to.spread, 0);
+    to.spread = 1;
+    pf_tracker *tr;
+    assert_int_equal(pf_tracker_new(d, &to, &tr), PF_OK);
+
+    sp.p_empty = 1;
+    pf_synth_truth truth;
+    uint8_t *empty_px = malloc((size_t)320 * 240 * 3);
+    assert_non_null(empty_px);
+    assert_int_equal(pf_synth_render(&sp, 813000, PF_RGB8, empty_px, 320 * 3, &truth), PF_OK);
+    assert_int_equal(truth.n_objects, 0);
+    const pf_image_view empty = {empty_px, 320, 240, 320 * 3, PF_RGB8};
+    pf_image_view f = empty;
+    const size_t want[] = {1, 2, 3, 1, 1, 2};
+    for (size_t t = 0; t < sizeof want / sizeof want[0]; t++) {
+        pf_detections *r;
+        if (t == 4) {
+            /* Another size starts the round again; an error leaves the tracker as it was. */
+            pf_image_view smaller = {empty_px, 300, 240, 320 * 3, PF_RGB8};
+            assert_int_equal(pf_tracker_detect(tr, &smaller, NULL, &r), PF_OK);
+            pf_detections_free(r);
+            pf_detect_options bad;
+            pf_detect_options_default(&bad);
+            bad.step = 0;
+            assert_int_equal(pf_tracker_detect(tr, &f, &bad, &r), PF_ERR_ARG);
+        }
+        assert_int_equal(pf_tracker_detect(tr, &f, NULL, &r), PF_OK);
+        pf_tracker_stats st;
+        pf_tracker_get_stats(tr, &st);
+        assert_int_equal(st.whole_level, want[t]);
+        assert_true(st.last_look == PF_LOOK_WHOLE);
+        assert_int_equal(r->n_levels, 1);
+        assert_int_equal(r->pyramid_levels, 3);
+        assert_int_equal(r->n_objects, 0);
+        pf_detections_free(r);
+    }
+    pf_tracker_free(tr);
+
+    /* A still cube, found by the whole pyramid on one of its levels: the first scene from
+     * 811000 on whose cube is found on a later level than the first, the levels before it
+     * finding nothing, so that the round is seen before it is found. */
+    sp.p_empty = 0;
+    sp.max_cubes = 1;
+    sp.p_cut = 0;
+    pf_detections *whole = NULL;
+    uint64_t seed = 811000;
+    size_t level = 0;
+    f = (pf_image_view){px, 320, 240, 320 * 3, PF_RGB8};
+    for (int earlier = 1; level < 2 || earlier;) {
+        pf_detections_free(whole);
+        seed = find_pan_scene(d, &sp, px, level ? seed + 1 : seed, 811100, 1, 0, 0, best_is_the_cube,
+                              NULL, &truth, &whole);
+        level = 0;
+        earlier = 0;
+        for (size_t k = 1; k <= 3 && !level; k++) {
+            pf_detect_options o;
+            pf_detect_options_default(&o);
+            o.level = k;
+            pf_detections *one;
+            assert_int_equal(pf_detect(d, &f, &o, &one), PF_OK);
+            if (one->n_objects > 0 && one->objects[0].score == whole->objects[0].score)
+                level = k;
+            else
+                earlier += one->n_objects > 0;
+            pf_detections_free(one);
+        }
+        assert_true(level >= 1); /* on one level, as test_pyramid_levels has it */
+    }
+    print_message("spread: seed %llu's cube is found on level %zu of 3\n", (unsigned long long)seed, level);
+    assert_int_equal(pf_tracker_new(d, &to, &tr), PF_OK);
+    for (size_t t = 1; t <= level + 2; t++) {
+        pf_detections *r;
+        assert_int_equal(pf_tracker_detect(tr, &f, NULL, &r), PF_OK);
+        pf_tracker_stats st;
+        pf_tracker_get_stats(tr, &st);
+        if (t < level) {
+            assert_true(st.last_look == PF_LOOK_WHOLE && st.whole_level == t);
+        } else if (t == level) {
+            /* The level that finds it: the whole pyramid's best object. */
+            assert_true(st.last_look == PF_LOOK_WHOLE && st.whole_level == level);
+            assert_true(r->n_objects > 0 && r->objects[0].score == whole->objects[0].score);
+        } else {
+            assert_true(st.last_look != PF_LOOK_WHOLE && st.whole_looks == level);
+            assert_true(r->n_objects > 0 && best_is_the_cube(r, &truth, 0, 0, NULL));
+        }
+        pf_detections_free(r);
+    }
+    /* The cube gone: the whole look takes its level, and the round goes on after. */
+    for (int k = 0; k < 2; k++) {
+        pf_detections *r;
+        assert_int_equal(pf_tracker_detect(tr, &empty, NULL, &r), PF_OK);
+        pf_tracker_stats st;
+        pf_tracker_get_stats(tr, &st);
+        assert_true(st.last_look == PF_LOOK_WHOLE);
+        assert_int_equal(st.whole_level, k == 0 ? level : level % 3 + 1);
+        pf_detections_free(r);
+    }
+    pf_tracker_free(tr);
+    to.spread = 2;
+    tr = (pf_tracker *)1;
+    assert_int_equal(pf_tracker_new(d, &to, &tr), PF_ERR_ARG);
+    assert_null(tr);
+    pf_detections_free(whole);
+    free(empty_px);
+    free(px);
+    pf_detector_free(d);
+}
+
 /* Which of the truth's cubes the object is (5 of its visible corners near the object's
  * points; frame origin ox, oy), or -1. */
 static int truth_cube(const pf_object *o, const pf_synth_truth *t, double ox, double oy)
@@ -1773,6 +1933,7 @@ int main(void)
         cmocka_unit_test(test_tracking),
         cmocka_unit_test(test_tracker),
         cmocka_unit_test(test_tracker_several),
+        cmocka_unit_test(test_tracker_spread),
         cmocka_unit_test(test_reranker),
         cmocka_unit_test(test_part_types),
         cmocka_unit_test(test_detect_bad_input),

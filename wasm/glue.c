@@ -127,7 +127,7 @@ static char *finish(text_buf *b)
     X(min_distance) X(max_missing) X(threshold) X(confidence_weight) X(max_objects) X(step)      \
     X(cascade) X(exact) X(keep_heatmap) X(min_rigidity) X(min_edge_support) X(extra_candidates) \
     X(refine_radius) X(search_rigidity) X(seed_members) X(max_search_fits) X(threads)           \
-    X(part_types) X(roi_x) X(roi_y) X(roi_width) X(roi_height)
+    X(part_types) X(level) X(roi_x) X(roi_y) X(roi_width) X(roi_height)
 
 #define OPTION_NAME(name) #name ","
 #define OPTION_INDEX(name) OPT_##name,
@@ -197,6 +197,7 @@ EXPORT int pfw_detect(const pf_detector *detector, const uint8_t *rgba, size_t w
     set_double(&o.max_search_fits, opts[OPT_max_search_fits]);
     set_count(&o.threads, opts[OPT_threads], 0);
     set_flag(&o.part_types, opts[OPT_part_types]);
+    set_count(&o.level, opts[OPT_level], SIZE_MAX);
     set_count(&o.roi_x, opts[OPT_roi_x], SIZE_MAX);
     set_count(&o.roi_y, opts[OPT_roi_y], SIZE_MAX);
     set_count(&o.roi_width, opts[OPT_roi_width], SIZE_MAX);
@@ -339,7 +340,8 @@ EXPORT char *pfw_detections_json(const pf_detections *r)
     put_num(&b, t->search_ms);
     put_str(&b, ",\"total\":");
     put_num(&b, t->total_ms);
-    put_fmt(&b, "},\"levels\":%zu,\"heatmap\":", r->n_levels);
+    put_fmt(&b, "},\"levels\":%zu,\"pyramidLevels\":%zu,\"heatmap\":", r->n_levels,
+            r->pyramid_levels);
     if (r->heatmap) {
         put_fmt(&b, "{\"width\":%zu,\"height\":%zu,\"step\":%zu,\"scale\":", r->heatmap->width,
                 r->heatmap->height, r->heatmap_step);

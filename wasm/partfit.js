@@ -36,7 +36,7 @@
     exact: 'exact', heatmap: 'keep_heatmap', minRigidity: 'min_rigidity',
     minEdgeSupport: 'min_edge_support', extraCandidates: 'extra_candidates',
     refineRadius: 'refine_radius', searchRigidity: 'search_rigidity', seedMembers: 'seed_members',
-    maxSearchFits: 'max_search_fits', threads: 'threads', partTypes: 'part_types',
+    maxSearchFits: 'max_search_fits', threads: 'threads', partTypes: 'part_types', level: 'level',
   };
 
   // Synthetic scene effects, as in the header's PF_SYNTH_* bits.
@@ -111,7 +111,9 @@
        * image: {data, width, height} with RGBA bytes (an ImageData, or the same shape).
        * opts: minSize, maxSize, levelRatio, maxCandidates (K), extraCandidates, seedMembers, candidateThreshold, minDistance,
        * maxMissing, threshold, confidenceWeight, maxObjects, step, cascade, exact, minRigidity,
-       * searchRigidity, minEdgeSupport, refineRadius, heatmap (and the heatmap's colour range: heatmapRange [lo, hi],
+       * searchRigidity, minEdgeSupport, refineRadius, level (0: every pyramid level; i: the
+       * i-th only, 1 the largest cubes'; the result's pyramidLevels says how many there are:
+       * a whole look spread over frames), heatmap (and the heatmap's colour range: heatmapRange [lo, hi],
        * default [-0.8, 1]); window {x, y, width, height}: candidates only there (the core's
        * roi_*). Video: track, an object of the last frame's result or an array of them (at
        * most 8; same size frames), looks for each one's points only near where they were, on

@@ -36,7 +36,7 @@
   const ctx = canvas.getContext('2d');
   const controls = {
     threshold: $('threshold'), k: $('k'), missing: $('missing'), threads: $('threads'), types: $('types'),
-    large: $('large'), slots: $('slots'), track: $('track'),
+    large: $('large'), slots: $('slots'), track: $('track'), spread: $('spread'),
     showHeat: $('show-heat'), opacity: $('opacity'), showCand: $('show-cand'), showTruth: $('show-truth'),
   };
 
@@ -162,6 +162,7 @@
     controls.types.checked = true;
     controls.large.checked = false;
     controls.track.checked = true;
+    controls.spread.checked = true;
     showValues();
   }
 
@@ -556,21 +557,31 @@
   // A video's frames: after a frame with cubes, the next looks for each only near where it
   // was, on its level, then twice as far; at the whole frame when none is found (the
   // library's pf_tracker, one frame at a time, as the frames go to a pool of workers); the
-  // whole frame every TRACK_REFRESH frames for others.
-  function tracker(enabled) {
-    let last = null, since = 0;
+  // whole frame every TRACK_REFRESH frames for others. With spread, a whole look takes one
+  // pyramid level, the next in turn (pf_tracker_options' spread): the level is chosen when
+  // the frame is handed out, as frames are in flight in several workers at once.
+  function tracker(enabled, spread) {
+    let last = null, since = 0, level = 1, levels = 1;
+    const nextLevel = () => { level = level < levels ? level + 1 : 1; };
     return {
       options() {
-        if (!enabled || !last || since >= TRACK_REFRESH) {
+        const whole = !enabled || !last || since >= TRACK_REFRESH;
+        const opts = spread ? {level} : {};
+        if (whole) {
           since = 0;
-          return {};
+          if (spread) nextLevel();
+          return opts;
         }
         since++;
-        return {track: last};
+        return {...opts, track: last}; // its level serves the whole look if every cube is lost
       },
-      heard(result) {
+      heard(result, opts) {
         // Every cube of the frame (the library follows up to 8), best first.
-        last = result.objects.length > 0 ? result.objects.slice(0, 8) : null;
+        last = enabled && result.objects.length > 0 ? result.objects.slice(0, 8) : null;
+        if (result.look === 'whole') {
+          levels = Math.max(1, result.pyramidLevels);
+          if (opts.track && spread && opts.level === level) nextLevel(); // a lost cube's frame
+        }
       },
     };
   }
@@ -580,17 +591,18 @@
   // given) hears of every result; with track, cubes are followed from frame to frame. Frames
   // can finish out of order: one is drawn (then shown(result), if given, hears of it) if
   // wanted() still holds and no later frame has been drawn.
-  async function runFrames(slots, label, {grab, more, wanted, shown, done, track = false}) {
+  async function runFrames(slots, label, {grab, more, wanted, shown, done, track = false, spread = false}) {
     const pool = await framePoolReady(slots);
-    const follow = tracker(track);
+    const follow = tracker(track, spread);
     let started = 0, drawn = 0;
     await Promise.all(pool.map(async (member) => {
       while (more()) {
         const k = ++started, image = grab();
         // Followed, a frame whose looks near the cube find nothing is looked at whole in the
         // same call (pf_tracker's looks).
-        const result = await detectFrame(member, pool.length, image, follow.options());
-        follow.heard(result);
+        const opts = follow.options();
+        const result = await detectFrame(member, pool.length, image, opts);
+        follow.heard(result, opts);
         if (done) done(result);
         if (wanted() && k > drawn) {
           drawn = k;
@@ -611,6 +623,7 @@
         more: live,
         wanted: live,
         track: controls.track.checked,
+        spread: controls.spread.checked,
         shown: () => {
           const now = performance.now();
           cam.fps = cam.fps ? 0.8 * cam.fps + 0.2 * (1000 / (now - last)) : 1000 / (now - last);
@@ -639,9 +652,10 @@
    * are followed from frame to frame as the webcam's are ("Follow the cube"); else every frame
    * is detected whole. With pan > 0 a camera pans over the picture: each frame is a crop of
    * 7/8 of it, moved pan frame pixels right (and 3/4 of that down) from the last, back and
-   * forth. */
+   * forth. With spread, each whole look takes one pyramid level, the next in turn (the
+   * webcam's "One level a frame"). */
   async function benchmark(frames = 20, width = 320, height = 240, slots = Number(controls.slots.value),
-    track = false, pan = 0) {
+    track = false, pan = 0, spread = false) {
     await ready;
     if (!state.source) throw new Error('no picture');
     const bitmap = await createImageBitmap(state.source.image);
@@ -664,6 +678,7 @@
       more: () => started < frames,
       wanted: () => true,
       track,
+      spread,
       done: (result) => {
         roundTrips += result.timings.roundTrip;
         tracked += result.tracked ? 1 : 0;

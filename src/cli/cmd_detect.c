@@ -39,6 +39,8 @@ static const char detect_usage[] =
     "  --min-size F --max-size F   cube sizes searched, over the image's shorter side\n"
     "                       (default 0.2 and 0.5625: cubes up to about 0.7; 0.9 adds a\n"
     "                       level for larger ones)\n"
+    "  --level N            only the N-th pyramid level (1 for the largest cubes; default\n"
+    "                       every level)\n"
     "  --threads N          pyramid levels on up to N threads (default 1; the same result)\n"
     "  --window X,Y,W,H     candidates only in this window of each image, pixels (its\n"
     "                       margins those of the whole image's levels; sizes the image's)\n"
@@ -47,6 +49,9 @@ static const char detect_usage[] =
     "                       level (many times faster); then once more, twice as far; at the\n"
     "                       whole frame when none is found, when the last had none, and\n"
     "                       every 15th frame\n"
+    "  --spread             with --track, each whole look takes one pyramid level, the\n"
+    "                       next in turn (about a third of the time; a cube found up to\n"
+    "                       three frames later)\n"
     "  --track-margin M     how far a corner may move from one frame to the next, M times\n"
     "                       the frame's shorter side (default 0.12)\n"
     "  --max-search-fits N  a level's search may evaluate at most N fits, else an error\n"
@@ -206,7 +211,7 @@ static void progress(size_t done, size_t total)
 int cmd_detect(int argc, char **argv)
 {
     const char *model_path = NULL, *overlay = NULL, *heatmap = NULL;
-    int json = 0, quiet = 0, track = 0;
+    int json = 0, quiet = 0, track = 0, spread = 0;
     double track_margin = PF_TRACK_MARGIN;
     pf_detect_options opt;
     pf_detect_options_default(&opt);
@@ -233,6 +238,8 @@ int cmd_detect(int argc, char **argv)
             opt.part_types = 0;
         } else if (!strcmp(a, "--track")) {
             track = 1;
+        } else if (!strcmp(a, "--spread")) {
+            spread = 1;
         } else if (v && !strcmp(a, "--track-margin")) {
             track_margin = atof(argv[++i]);
         } else if (v && !strcmp(a, "--window")) {
@@ -267,6 +274,8 @@ int cmd_detect(int argc, char **argv)
             opt.max_candidates = strtoul(argv[++i], NULL, 10);
         } else if (v && !strcmp(a, "--max-search-fits")) {
             opt.max_search_fits = atof(argv[++i]);
+        } else if (v && !strcmp(a, "--level")) {
+            opt.level = strtoul(argv[++i], NULL, 10);
         } else if (v && !strcmp(a, "--threads")) {
             opt.threads = strtoul(argv[++i], NULL, 10);
         } else if (v && !strcmp(a, "--seed-members")) {
@@ -286,6 +295,11 @@ int cmd_detect(int argc, char **argv)
             free(images);
             return 2;
         }
+    }
+    if (spread && !track) {
+        fprintf(stderr, "partfit detect: --spread is for --track\n");
+        free(images);
+        return 2;
     }
     if (n_images == 0) {
         fprintf(stderr, "partfit detect: no image given (see --help)\n");
@@ -310,6 +324,7 @@ int cmd_detect(int argc, char **argv)
         pf_tracker_options to;
         pf_tracker_options_default(&to);
         to.margin = track_margin;
+        to.spread = spread;
         st = pf_tracker_new(det, &to, &tracker);
         if (st != PF_OK) {
             pf_detector_free(det);

@@ -55,6 +55,18 @@ test "$(wc -l < "$tmp/two.json")" -eq 2
 head -n 1 "$tmp/track.json" | sed 's/"timing_ms".*//' > "$tmp/track1.txt"
 sed 's/"timing_ms".*//' "$tmp/out.json" | cmp - "$tmp/track1.txt"
 tail -n 1 "$tmp/track.json" | grep -q '"detections": \[{"model": "cube"'
+# One level (--level): the demo scene's cube is found on its third, none beyond the last; a
+# video with --spread, each whole look one level: the cube on the third frame, followed after.
+"$tool" detect --json --level 3 "$scene" | grep -q '"model": "cube"'
+"$tool" detect --json --level 2 "$scene" | grep -q '"detections": \[\]'
+"$tool" detect --json --level 4 "$scene" | grep -q '"detections": \[\]'
+"$tool" detect --json --quiet --track --spread "$scene" "$scene" "$scene" "$scene" > "$tmp/spread.json"
+test "$(grep -c '"detections": \[\]' "$tmp/spread.json")" -eq 2
+sed -n 3p "$tmp/spread.json" | sed 's/"timing_ms".*//' | cmp - "$tmp/track1.txt"
+if "$tool" detect --spread "$scene" > /dev/null 2> "$tmp/spread.err"; then exit 1; fi
+grep -q "spread is for --track" "$tmp/spread.err"
+if "$tool" detect --level 1001 "$scene" > /dev/null 2> "$tmp/level.err"; then exit 1; fi
+grep -q "out of range" "$tmp/level.err"
 for bad in "--window 0,0,641,480" "--window 640,0,1,1"; do
     # shellcheck disable=SC2086
     if "$tool" detect --json $bad "$scene" > "$tmp/bad.out" 2> "$tmp/bad.err"; then

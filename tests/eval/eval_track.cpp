@@ -98,7 +98,9 @@ struct Policy {
     double retry;
     int predict;
     size_t max_followed;
-    int frames = 0, right = 0, wrong = 0, cubes_in_view = 0, cubes_kept = 0;
+    int spread = 0;             // whole looks one pyramid level at a time
+    bool fresh = false;         // from the first frame, following nothing (else its cubes)
+    int videos = 0, frames = 0, found_by_frame = 0, first_found = 0, right = 0, wrong = 0, cubes_in_view = 0, cubes_kept = 0;
     size_t whole = 0, looks = 0;
     double ms = 0;
 };
@@ -142,7 +144,8 @@ int main(int argc, char **argv)
     // predicting the motion, and the tracker following one object only.
     std::vector<std::vector<Policy>> policies(speeds.size());
     for (auto &p : policies)
-        p = {{"plain", 0, 0, 4}, {"tracker", 2, 0, 4}, {"predicting", 2, 1, 4}, {"one", 2, 0, 1}};
+        p = {{"plain", 0, 0, 4}, {"tracker", 2, 0, 4}, {"predicting", 2, 1, 4}, {"one", 2, 0, 1},
+             {"spread", 2, 0, 4, 1}, {"fresh", 2, 0, 4, 0, true}, {"fresh_spread", 2, 0, 4, 1, true}};
     for (int d : shifts)
         if (d < 0 || d > ORIGIN_Y) {
             fprintf(stderr, "eval_track: shifts from 0 to %d\n", ORIGIN_Y);
@@ -226,16 +229,18 @@ int main(int argc, char **argv)
                 to.retry_scale = p.retry;
                 to.predict = p.predict;
                 to.max_followed = p.max_followed;
+                to.spread = p.spread;
                 pf_tracker *tr;
                 pf_detections *r;
                 if (pf_tracker_new(det, &to, &tr) != PF_OK ||
-                    pf_tracker_follow(tr, r0->objects, r0->n_objects, FRAME_W, FRAME_H) != PF_OK)
+                    (!p.fresh && pf_tracker_follow(tr, r0->objects, r0->n_objects, FRAME_W, FRAME_H) != PF_OK))
                     return 1;
                 int x = ORIGIN_X, y = ORIGIN_Y, vx = s & 1 ? speeds[k] : -speeds[k], vy = s & 2 ? speeds[k] : -speeds[k];
-                for (int f = 1; f < SEQ_FRAMES; f++) {
+                int first_right = SEQ_FRAMES; // the first frame the cube is right in
+                for (int f = p.fresh ? 0 : 1; f < SEQ_FRAMES; f++) {
                     // The pan turns back at the scene's edges.
-                    x += vx;
-                    y += vy;
+                    x += f > 0 ? vx : 0;
+                    y += f > 0 ? vy : 0;
                     if (x < 0 || x > SCENE_W - FRAME_W) {
                         vx = -vx;
                         x += 2 * vx;
@@ -265,6 +270,8 @@ int main(int argc, char **argv)
                         }
                         p.right += ok;
                         p.wrong += wrong;
+                        if (ok && first_right == SEQ_FRAMES)
+                            first_right = f;
                     }
                     // Every cube in view, the first frame's best or not.
                     for (size_t i = 0; i < truth.n_objects; i++) {
@@ -280,6 +287,11 @@ int main(int argc, char **argv)
                     pf_detections_free(r);
                 }
                 pf_tracker_free(tr);
+                if (p.fresh) {
+                    p.first_found += first_right;
+                    p.found_by_frame += first_right < 3; // within three frames
+                    p.videos++;
+                }
             }
         pf_detections_free(r0);
     }
@@ -307,6 +319,11 @@ int main(int argc, char **argv)
             printf("track.video%d.%s.looks %.3f\n", speeds[k], p.name, p.looks / n);
             printf("track.video%d.%s.ms %.1f\n", speeds[k], p.name, p.ms / n);
             printf("track.video%d.%s.cubes_in_view %d\n", speeds[k], p.name, p.cubes_in_view);
+            if (p.fresh) {
+                const double nv = p.videos ? p.videos : 1;
+                printf("track.video%d.%s.first_right_frame %.3f\n", speeds[k], p.name, p.first_found / nv);
+                printf("track.video%d.%s.right_within_3_frames %.4f\n", speeds[k], p.name, p.found_by_frame / nv);
+            }
             printf("track.video%d.%s.cubes_kept %.4f\n", speeds[k], p.name,
                    p.cubes_in_view ? (double)p.cubes_kept / p.cubes_in_view : 0);
         }

@@ -77,7 +77,7 @@ async function main() {
   // with the page's threads control at 1, then at its default (every thread the module has).
   const demo = await openDemo(web);
   let browser, browserMt, fps, fpsMt, fpsPool, pageThreads, fpsCube, fpsTrack, cubeScene;
-  let panScene, panWhole, panTrack, fastTrack;
+  let panScene, panWhole, panTrack, fastTrack, fpsSpread, cubeSpread;
   try {
     const setThreads = (n) => demo.page.evaluate((v) => {
       const el = document.getElementById('threads');
@@ -101,6 +101,10 @@ async function main() {
     fpsMt = await demo.page.evaluate((n) => window.partfitDemo.benchmark(n, 320, 240, 1), frames);
     // The webcam's own path: a frame a worker at once, one a core (the page's default).
     fpsPool = await demo.page.evaluate((n) => window.partfitDemo.benchmark(n, 320, 240), 2 * frames);
+    // The same, a whole look one pyramid level at a time (the page's "One level a frame").
+    const spreadRun = (n, track = false) =>
+      demo.page.evaluate(([k, t]) => window.partfitDemo.benchmark(k, 320, 240, undefined, t, 0, true), [n, track]);
+    fpsSpread = await spreadRun(2 * frames);
     // A video with a cube in view (the demo scene has none at 320 x 240 that the detector
     // finds): the first random scene with one, every frame detected whole, then followed from
     // frame to frame as the page's "Follow the cube" does.
@@ -108,6 +112,7 @@ async function main() {
     if (cubeScene) {
       fpsCube = await demo.page.evaluate((n) => window.partfitDemo.benchmark(n, 320, 240), 2 * frames);
       fpsTrack = await demo.page.evaluate((n) => window.partfitDemo.benchmark(n, 320, 240, undefined, true), 2 * frames);
+      cubeSpread = await spreadRun(2 * frames);
     }
     // The camera panning, PAN px a frame: the first scene whose cube its first frame shows, each
     // run from that scene afresh (a run leaves its last frame as the page's picture).
@@ -146,6 +151,8 @@ async function main() {
   line('wasm.browser_qvga_pool_latency_ms', fpsPool.latencyMs);
   line('wasm.browser_qvga_fps', fpsPool.fps);
   line('wasm.browser_qvga_pool_speedup', fpsPool.fps / fpsMt.fps);
+  line('wasm.browser_qvga_spread_fps', fpsSpread.fps);
+  line('wasm.spread_speedup', fpsSpread.fps / fpsPool.fps);
   if (fpsTrack) {
     line('wasm.browser_qvga_cube_seed', cubeScene.seed);
     line('wasm.browser_qvga_cube_fps', fpsCube.fps);
@@ -153,6 +160,9 @@ async function main() {
     line('wasm.browser_qvga_tracked_frames', fpsTrack.tracked / fpsTrack.frames);
     line('wasm.browser_qvga_tracking_latency_ms', fpsTrack.latencyMs);
     line('wasm.tracking_speedup', fpsTrack.fps / fpsCube.fps);
+    line('wasm.browser_qvga_cube_spread_fps', cubeSpread.fps);
+    line('wasm.browser_qvga_cube_spread_found', cubeSpread.found / cubeSpread.frames);
+    line('wasm.browser_qvga_cube_whole_found', fpsCube.found / fpsCube.frames);
   }
   if (panTrack) {
     line('wasm.browser_qvga_pan_px', PAN);

@@ -161,6 +161,16 @@ test('windows and tracking match the native tool', {skip: !fs.existsSync(MODEL) 
     for (let i = 1; i < all.objects.length; i++) assert.ok(all.objects[i - 1].score >= all.objects[i].score);
     assert.equal(statusOf(() => det.detect(pixels, {track: new Array(9).fill(first.objects[0])})), 2);
     assert.equal(statusOf(() => det.detect(pixels, {track: [first.objects[0], {points: [], levelSize: 80}]})), 2);
+    // One pyramid level at a time (a whole look spread over frames), as the tool's --level.
+    assert.equal(first.pyramidLevels, 3);
+    const byLevel = [1, 2, 3, 4].map((level) => det.detect(pixels, {level}));
+    byLevel.forEach((r, i) => {
+      assert.equal(r.pyramidLevels, 3);
+      assert.equal(r.levels, i < 3 ? 1 : 0);
+      assertSameObjects(`level ${i + 1}`, r.objects, native('--level', String(i + 1), file)[0]);
+    });
+    assert.deepEqual(byLevel.flatMap((r) => r.candidates), first.candidates);
+    assert.equal(statusOf(() => det.detect(pixels, {level: -1})), 2);
     const inWindow = det.detect(pixels, {window: {x: 300, y: 0, width: 340, height: 240}});
     assertSameObjects('window', inWindow.objects, native('--window', '300,0,340,240', file)[0]);
     assert.ok(inWindow.objects.length > 0);
