@@ -39,20 +39,25 @@ int main(int argc, char **argv)
     }
     printf("%zu objects in %.0f ms\n", found->n_objects, found->timing.total_ms);
 
-    /* A video's next frame (here the same picture): the best cube looked for near where it
-     * was, on its level. */
-    if (found->n_objects > 0) {
-        pf_object last = found->objects[0];
-        pf_detect_options o;
-        pf_detect_options_default(&o);
+    /* A video (here the same picture twice): a tracker looks at the whole frame first, then
+     * for each cube near where it was, on its level. */
+    pf_tracker_options to;
+    pf_tracker_options_default(&to); /* to.spread = 1: whole looks a level at a time */
+    pf_tracker *tracker;
+    if (pf_tracker_new(detector, &to, &tracker) != PF_OK)
+        return 1;
+    for (int frame = 0; frame < 2; frame++) {
         pf_detections *next;
-        if (pf_detect_options_track(detector, &last, view.width, view.height, PF_TRACK_MARGIN, &o) != PF_OK ||
-            pf_detect(detector, &view, &o, &next) != PF_OK)
+        if (pf_tracker_detect(tracker, &view, NULL, &next) != PF_OK)
             return 1;
-        printf("next frame: %zu cube%s followed in %.0f ms\n", next->n_objects,
-               next->n_objects == 1 ? "" : "s", next->timing.total_ms);
+        pf_tracker_stats stats;
+        pf_tracker_get_stats(tracker, &stats);
+        printf("frame %d: %zu cube%s, %s, in %.0f ms\n", frame, next->n_objects,
+               next->n_objects == 1 ? "" : "s", stats.last_look == PF_LOOK_WHOLE ? "whole" : "followed",
+               next->timing.total_ms);
         pf_detections_free(next);
     }
+    pf_tracker_free(tracker);
 
     pf_detections_free(found);
     pf_detector_free(detector);

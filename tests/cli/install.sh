@@ -37,7 +37,8 @@ cmp -s "$tmp/static.txt" "$tmp/shared.txt" || { sed 's/ in [0-9]* ms//' "$tmp/st
 grep -q '^1 objects in' "$tmp/static.txt"
 test "$(grep -c '^  corner' "$tmp/static.txt")" -eq 7
 test "$(grep -c '(predicted: not seen)' "$tmp/static.txt")" -eq 1
-grep -q '^next frame: 1 cube followed in' "$tmp/static.txt"
+grep -q '^frame 0: 1 cube, whole, in' "$tmp/static.txt"
+grep -q '^frame 1: 1 cube, followed, in' "$tmp/static.txt"
 "$tool" synth --n 1 --seed 23 --out "$tmp" > /dev/null
 "$tool" detect --json "$tmp/scene_00000.png" > "$tmp/cli.json"
 ours=$(sed -n 's/^cube: score \([0-9.]*\),.*/\1/p' "$tmp/static.txt")

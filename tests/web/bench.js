@@ -101,7 +101,8 @@ async function main() {
     fpsMt = await demo.page.evaluate((n) => window.partfitDemo.benchmark(n, 320, 240, 1), frames);
     // The webcam's own path: a frame a worker at once, one a core (the page's default).
     fpsPool = await demo.page.evaluate((n) => window.partfitDemo.benchmark(n, 320, 240), 2 * frames);
-    // The same, a whole look one pyramid level at a time (the page's "One level a frame").
+    // The same, a whole look one pyramid level at a time (the page's "One level a frame"):
+    // the webcam's rate with no cube in view (none passes in the demo scene's frames).
     const spreadRun = (n, track = false) =>
       demo.page.evaluate(([k, t]) => window.partfitDemo.benchmark(k, 320, 240, undefined, t, 0, true), [n, track]);
     fpsSpread = await spreadRun(2 * frames);
@@ -112,7 +113,7 @@ async function main() {
     if (cubeScene) {
       fpsCube = await demo.page.evaluate((n) => window.partfitDemo.benchmark(n, 320, 240), 2 * frames);
       fpsTrack = await demo.page.evaluate((n) => window.partfitDemo.benchmark(n, 320, 240, undefined, true), 2 * frames);
-      cubeSpread = await spreadRun(2 * frames);
+      cubeSpread = await spreadRun(2 * frames, true); // the webcam's defaults: followed, spread
     }
     // The camera panning, PAN px a frame: the first scene whose cube its first frame shows, each
     // run from that scene afresh (a run leaves its last frame as the page's picture).
@@ -160,9 +161,9 @@ async function main() {
     line('wasm.browser_qvga_tracked_frames', fpsTrack.tracked / fpsTrack.frames);
     line('wasm.browser_qvga_tracking_latency_ms', fpsTrack.latencyMs);
     line('wasm.tracking_speedup', fpsTrack.fps / fpsCube.fps);
-    line('wasm.browser_qvga_cube_spread_fps', cubeSpread.fps);
-    line('wasm.browser_qvga_cube_spread_found', cubeSpread.found / cubeSpread.frames);
     line('wasm.browser_qvga_cube_whole_found', fpsCube.found / fpsCube.frames);
+    line('wasm.browser_qvga_spread_tracking_fps', cubeSpread.fps);
+    line('wasm.browser_qvga_spread_tracking_found', cubeSpread.found / cubeSpread.frames);
   }
   if (panTrack) {
     line('wasm.browser_qvga_pan_px', PAN);
