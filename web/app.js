@@ -351,7 +351,8 @@
     strong.textContent = n === 0 ? 'No cube' : `${n} cube${n === 1 ? '' : 's'}`;
     const where = result.tracked ? `, followed in a ${result.window.width}×${result.window.height} window` : '';
     $('caption').append(strong, ` in ${state.source.label}: ${result.width}×${result.height}${where}, ` +
-      `${result.candidates.length} candidate corners on ${result.levels} pyramid level${result.levels === 1 ? '' : 's'}.`);
+      `${result.candidates.length} candidate corners on ${result.levels} pyramid level${result.levels === 1 ? '' : 's'}` +
+      (!result.tracked && result.levels < result.pyramidLevels ? ` of ${result.pyramidLevels}.` : '.'));
   }
 
   // ---- drawing ------------------------------------------------------------------------------
