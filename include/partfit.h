@@ -1328,9 +1328,11 @@ typedef struct pf_tracker_options {
                                    costs a look a frame; default 4 */
     int spread;                 /* 1: a whole look takes one pyramid level (pf_detect_options'
                                    level): when every followed object is lost, the best one's;
-                                   else the next one in turn (with three levels about a third
+                                   else the detect options' level if not 0, else the next one
+                                   in turn (with three levels about a third
                                    of the cost, an object in view found up to three whole
-                                   looks later). 0 (default): every level each time */
+                                   looks later), and a refresh also looks for the objects
+                                   followed. 0 (default): every level each time */
 } pf_tracker_options;
 
 enum pf_look { PF_LOOK_WHOLE = 0, PF_LOOK_TRACKED, PF_LOOK_RETRIED };

@@ -200,16 +200,49 @@ static enum pf_status look_for(pf_tracker *t, const pf_image_view *frame,
     return st;
 }
 
-/* The objects found by the looks near followed objects, as one result: each look's best
- * object (the one it followed), best first, none twice; every look's candidates, levels and
+/* The objects found by the looks, as one result: each look near a followed object gives its
+ * best object (the one it followed), a whole look beside them (a refresh, spread) its every
+ * object, best first, none twice, at most MERGED_MAX; every look's candidates, levels and
  * times; the heatmap of the best object's look. from[i] is the followed object that
- * objects[i] was found from. */
+ * objects[i] was found from, SIZE_MAX for a whole look's. */
+#define MERGED_MAX (2 * PF_TRACKER_MAX_FOLLOWED)
 typedef struct merged {
     pf_detections *r;
-    size_t from[PF_TRACKER_MAX_FOLLOWED];
+    size_t from[MERGED_MAX];
 } merged;
 
-static enum pf_status merge(merged *m, pf_detections *look, size_t from)
+/* Adds o, from `from`, to m->r (which has room for one more object): the better of it and an
+ * object that is the same one, in score order; false when o is not kept. */
+static int merge_object(merged *m, const pf_object *o, size_t from, size_t cap)
+{
+    pf_detections *r = m->r;
+    const size_t size = sizeof r->objects[0];
+    for (size_t i = 0; i < r->n_objects; i++)
+        if (same_object(&r->objects[i], o) || same_object(o, &r->objects[i])) {
+            if (r->objects[i].score >= o->score)
+                return 0;
+            memmove(&r->objects[i], &r->objects[i + 1], (r->n_objects - i - 1) * size);
+            memmove(&m->from[i], &m->from[i + 1], (r->n_objects - i - 1) * sizeof m->from[0]);
+            r->n_objects--;
+            break;
+        }
+    size_t at = 0;
+    while (at < r->n_objects && r->objects[at].score >= o->score)
+        at++;
+    if (at >= cap)
+        return 0;
+    if (r->n_objects == cap)
+        r->n_objects--; /* the worst makes room */
+    memmove(&r->objects[at + 1], &r->objects[at], (r->n_objects - at) * size);
+    memmove(&m->from[at + 1], &m->from[at], (r->n_objects - at) * sizeof m->from[0]);
+    r->objects[at] = *o;
+    m->from[at] = from;
+    r->n_objects++;
+    return 1;
+}
+
+/* Merges a look's first n_take objects (from `from`) into m, at most cap objects in all. */
+static enum pf_status merge(merged *m, pf_detections *look, size_t from, size_t n_take, size_t cap)
 {
     pf_detections *r = m->r;
     if (!r && !(r = m->r = calloc(1, sizeof *r)))
@@ -218,13 +251,15 @@ static enum pf_status merge(merged *m, pf_detections *look, size_t from)
     if (!cand)
         return PF_ERR_NOMEM;
     r->candidates = cand;
-    pf_object *objects = realloc(r->objects, (r->n_objects + 1) * sizeof *objects);
+    pf_object *objects = realloc(r->objects, (r->n_objects + n_take + 1) * sizeof *objects);
     if (!objects)
         return PF_ERR_NOMEM;
     r->objects = objects;
     memcpy(cand + r->n_candidates, look->candidates, look->n_candidates * sizeof *cand);
     r->n_candidates += look->n_candidates;
     r->n_levels += look->n_levels;
+    if (look->pyramid_levels > r->pyramid_levels)
+        r->pyramid_levels = look->pyramid_levels; /* a whole look's */
     pf_detect_timing *sum = &r->timing;
     const pf_detect_timing *one = &look->timing;
     sum->intensity_ms += one->intensity_ms;
@@ -233,39 +268,26 @@ static enum pf_status merge(merged *m, pf_detections *look, size_t from)
     sum->candidates_ms += one->candidates_ms;
     sum->search_ms += one->search_ms;
     sum->total_ms += one->total_ms;
-    /* Best first; a look that found an object already found keeps the better of the two. */
-    const pf_object *o = &look->objects[0];
-    for (size_t i = 0; i < r->n_objects; i++)
-        if (same_object(&r->objects[i], o) || same_object(o, &r->objects[i])) {
-            if (r->objects[i].score >= o->score)
-                return PF_OK;
-            memmove(&r->objects[i], &r->objects[i + 1], (r->n_objects - i - 1) * sizeof *objects);
-            memmove(&m->from[i], &m->from[i + 1], (r->n_objects - i - 1) * sizeof m->from[0]);
-            r->n_objects--;
-            break;
+    for (size_t k = 0; k < n_take && k < look->n_objects; k++) {
+        const int best_before = r->n_objects > 0;
+        const double best = best_before ? r->objects[0].score : -INFINITY;
+        if (merge_object(m, &look->objects[k], from, cap) && r->objects[0].score > best &&
+            look->heatmap) { /* the best object's */
+            pf_image_free(r->heatmap);
+            r->heatmap = look->heatmap;
+            look->heatmap = NULL;
+            r->heatmap_scale = look->heatmap_scale;
+            r->heatmap_step = look->heatmap_step;
+            r->heatmap_x0 = look->heatmap_x0;
+            r->heatmap_y0 = look->heatmap_y0;
         }
-    size_t at = 0;
-    while (at < r->n_objects && r->objects[at].score >= o->score)
-        at++;
-    memmove(&r->objects[at + 1], &r->objects[at], (r->n_objects - at) * sizeof *objects);
-    memmove(&m->from[at + 1], &m->from[at], (r->n_objects - at) * sizeof m->from[0]);
-    r->objects[at] = *o;
-    m->from[at] = from;
-    r->n_objects++;
-    if (at == 0 && look->heatmap) { /* the best object's */
-        pf_image_free(r->heatmap);
-        r->heatmap = look->heatmap;
-        look->heatmap = NULL;
-        r->heatmap_scale = look->heatmap_scale;
-        r->heatmap_step = look->heatmap_step;
-        r->heatmap_x0 = look->heatmap_x0;
-        r->heatmap_y0 = look->heatmap_y0;
     }
     return PF_OK;
 }
 
 /* A look at the whole frame: every level, or with spread one: the level `lost` (a followed
- * object no look found, or NULL) was on, else the next in turn. */
+ * object no look found, or NULL) was on, else the options' level if they name one (a caller
+ * that keeps the turn itself), else the next in turn. */
 static enum pf_status look_whole(pf_tracker *t, const pf_image_view *frame,
                                  const pf_detect_options *base, const pf_object *lost,
                                  pf_detections **out)
@@ -278,7 +300,7 @@ static enum pf_status look_whole(pf_tracker *t, const pf_image_view *frame,
         if (lost)
             lost_level = pf__pyramid_level_of(t->detector, base, frame->width, frame->height,
                                               lost->level_size);
-        o.level = lost_level ? lost_level : t->next_level;
+        o.level = lost_level ? lost_level : base->level ? base->level : t->next_level;
     }
     enum pf_status st = pf_detect(t->detector, frame, &o, out);
     if (st != PF_OK)
@@ -314,7 +336,11 @@ enum pf_status pf_tracker_detect(pf_tracker *t, const pf_image_view *frame,
     enum pf_status st = PF_OK;
     if (refresh)
         st = look_whole(t, frame, &base, NULL, &r);
-    if (st == PF_OK && following && !found(r)) {
+    /* A refresh of one level (spread) does not stand for the objects followed: they are
+     * looked for beside it. */
+    const int beside = refresh && t->options.spread;
+    int from_looks = 0; /* r is merged from the looks, m.from says where each object came from */
+    if (st == PF_OK && following && (!found(r) || beside)) {
         for (size_t i = 0; i < t->n_followed && st == PF_OK; i++) {
             pf_detect_options used;
             enum pf_look kind;
@@ -322,7 +348,7 @@ enum pf_status pf_tracker_detect(pf_tracker *t, const pf_image_view *frame,
             st = look_for(t, frame, &base, &t->followed[i], &used, &kind, &tried);
             if (st == PF_OK && tried) {
                 const double best = found(m.r) ? m.r->objects[0].score : -INFINITY;
-                st = merge(&m, tried, i);
+                st = merge(&m, tried, i, 1, MERGED_MAX);
                 if (st == PF_OK && m.r->objects[0].score > best) {
                     look = kind;
                     best_used = used;
@@ -331,9 +357,19 @@ enum pf_status pf_tracker_detect(pf_tracker *t, const pf_image_view *frame,
             pf_detections_free(tried);
         }
         if (st == PF_OK && found(m.r)) {
+            if (r) { /* the refresh's candidates and times, and (beside) its objects */
+                const double best = m.r->objects[0].score;
+                size_t cap = m.r->n_objects > base.max_objects ? m.r->n_objects : base.max_objects;
+                st = merge(&m, r, SIZE_MAX, r->n_objects, cap < MERGED_MAX ? cap : MERGED_MAX);
+                if (st == PF_OK && m.r->objects[0].score > best) {
+                    look = PF_LOOK_WHOLE;
+                    best_used = base;
+                }
+            }
             pf_detections_free(r);
             r = m.r;
             m.r = NULL;
+            from_looks = 1;
         } else if (st == PF_OK && !r) {
             /* Every one lost: the whole frame, for them or for others (spread: on the level
              * of the best of them). */
@@ -355,7 +391,7 @@ enum pf_status pf_tracker_detect(pf_tracker *t, const pf_image_view *frame,
         followed *f = &next[n_next++];
         memset(f, 0, sizeof *f);
         f->object = r->objects[i];
-        if (look != PF_LOOK_WHOLE) {
+        if (from_looks && m.from[i] != SIZE_MAX) {
             const pf_object *was = &t->followed[m.from[i]].object;
             f->moving = was->n_points == f->object.n_points && !strcmp(was->model, f->object.model);
             if (f->moving)

@@ -1463,6 +1463,27 @@ static void test_tracker_spread(void **state)
         pf_detections_free(r);
     }
     pf_tracker_free(tr);
+    /* Following it with a refresh every 2nd frame: each refresh takes the next level, and the
+     * cube is looked for beside it, so that it is kept in every frame, once. */
+    to.refresh = 2;
+    assert_int_equal(pf_tracker_new(d, &to, &tr), PF_OK);
+    assert_int_equal(pf_tracker_follow(tr, whole->objects, 1, 320, 240), PF_OK);
+    for (size_t t = 1; t <= 6; t++) {
+        pf_detections *r;
+        assert_int_equal(pf_tracker_detect(tr, &f, NULL, &r), PF_OK);
+        pf_tracker_stats st;
+        pf_tracker_get_stats(tr, &st);
+        assert_int_equal(st.whole_looks, t / 2);
+        assert_int_equal(st.tracked_looks, t);
+        if (t % 2 == 0)
+            assert_int_equal(st.whole_level, t / 2);
+        assert_true(best_is_the_cube(r, &truth, 0, 0, NULL));
+        for (size_t q = 1; q < r->n_objects; q++)
+            assert_true(corner_error(&r->objects[q], &truth.objects[0]) >= 0.1 * truth.objects[0].size);
+        pf_detections_free(r);
+    }
+    pf_tracker_free(tr);
+    to.refresh = 15;
     to.spread = 2;
     tr = (pf_tracker *)1;
     assert_int_equal(pf_tracker_new(d, &to, &tr), PF_ERR_ARG);

@@ -19,7 +19,7 @@
 EXPORT const char *pfw_option_names(void);
 EXPORT int pfw_detect(const pf_detector *detector, const uint8_t *rgba, size_t width,
                       size_t height, const double *opts, const double *track, size_t track_len,
-                      double margin, double *window_out, pf_detections **out);
+                      double margin, int refresh, double *window_out, pf_detections **out);
 EXPORT char *pfw_detections_json(const pf_detections *r);
 EXPORT int pfw_heatmap_values(const pf_detections *r, float *out, size_t capacity);
 EXPORT int pfw_heatmap_rgba(const pf_detections *r, double lo, double hi, uint8_t *out,
@@ -160,12 +160,14 @@ static void set_flag(int *field, double v)
  * With track_len > 0, looks for the objects of the last frame in track (track_len doubles;
  * at most PF_TRACKER_MAX_FOLLOWED objects) as a pf_tracker following them does, within
  * margin (NaN: PF_TRACK_MARGIN): each near where it was, then farther; the whole frame when
- * none is found. window_out (5
+ * none is found (with a level option, as pf_tracker's spread: that level, or a lost
+ * object's). refresh: a whole look as well, first (with a level, the objects are looked for
+ * beside it). window_out (5
  * doubles, may be NULL) gets the window of the look that gave the result (x, y, width,
  * height) and which look it was (enum pf_look). */
 EXPORT int pfw_detect(const pf_detector *detector, const uint8_t *rgba, size_t width,
                       size_t height, const double *opts, const double *track, size_t track_len,
-                      double margin, double *window_out, pf_detections **out)
+                      double margin, int refresh, double *window_out, pf_detections **out)
 {
     if (!out)
         return PF_ERR_NULL;
@@ -237,7 +239,8 @@ EXPORT int pfw_detect(const pf_detector *detector, const uint8_t *rgba, size_t w
         pf_tracker_options_default(&to);
         to.margin = isnan(margin) ? PF_TRACK_MARGIN : margin;
         to.predict = 0;
-        to.refresh = 0;
+        to.refresh = refresh ? 1 : 0; /* this frame: a whole look as well */
+        to.spread = o.level > 0;      /* the page keeps the levels' turn */
         to.max_followed = PF_TRACKER_MAX_FOLLOWED;
         pf_tracker *tracker;
         st = pf_tracker_new(detector, &to, &tracker);

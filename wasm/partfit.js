@@ -121,7 +121,9 @@
        * trackMargin, how far a point may move, times the frame's shorter side: default the
        * library's PF_TRACK_MARGIN, 0.12), many times faster than the whole frame; when that
        * finds nothing, once more twice as far, then at the whole frame (pf_tracker's looks).
-       * The caller decides when to look at the whole frame for other objects. The result's
+       * The caller decides when to look at the whole frame for other objects: refresh: true
+       * does it in the same call, first (pf_tracker's refresh; with level, the followed objects
+       * are looked for beside that one level, else only when it finds nothing). The result's
        * window is where the look that gave it looked, look which look it was ('tracked',
        * 'retried' or 'whole'), tracked whether it was one near the object.
        */
@@ -159,7 +161,8 @@
           new Float64Array(buffer()).set(values, optsPtr / 8);
           u8().set(data.subarray(0, width * height * 4), pixels);
           check(M._pfw_detect(det, pixels, width, height, optsPtr, trackPtr, track.length,
-            opts.trackMargin === undefined ? NaN : Number(opts.trackMargin), windowPtr, outPtr), 'detect');
+            opts.trackMargin === undefined ? NaN : Number(opts.trackMargin), opts.refresh ? 1 : 0,
+            windowPtr, outPtr), 'detect');
           const res = u32()[outPtr / 4];
           try {
             const r = readResult(res, width, height, opts.heatmapRange || [-0.8, 1], alloc);

@@ -559,30 +559,33 @@
   // was, on its level, then twice as far; at the whole frame when none is found (the
   // library's pf_tracker, one frame at a time, as the frames go to a pool of workers); the
   // whole frame every TRACK_REFRESH frames for others. With spread, a whole look takes one
-  // pyramid level, the next in turn (pf_tracker_options' spread): the level is chosen when
-  // the frame is handed out, as frames are in flight in several workers at once.
+  // pyramid level, the next in turn (pf_tracker_options' spread; a lost cube's own level,
+  // which the library picks), the followed cubes looked for beside a refresh. The turn is
+  // kept here, as the frames are in flight in several workers at once.
   function tracker(enabled, spread) {
     let last = null, since = 0, level = 1, levels = 1;
-    const nextLevel = () => { level = level < levels ? level + 1 : 1; };
     return {
       options() {
         const whole = !enabled || !last || since >= TRACK_REFRESH;
-        const opts = spread ? {level} : {};
-        if (whole) {
-          since = 0;
-          if (spread) nextLevel();
-          return opts;
+        const opts = {};
+        if (spread && whole) {
+          opts.level = level;
+          level = level < levels ? level + 1 : 1;
+        } else if (spread) {
+          opts.level = level; // spread's rules for the look at a lost cube's level
         }
-        since++;
-        return {...opts, track: last}; // its level serves the whole look if every cube is lost
+        if (whole) since = 0;
+        else since++;
+        if (enabled && last) {
+          opts.track = last;
+          if (whole) opts.refresh = true; // for others: a whole look as well, in the same call
+        }
+        return opts;
       },
-      heard(result, opts) {
+      heard(result) {
         // Every cube of the frame (the library follows up to 8), best first.
         last = enabled && result.objects.length > 0 ? result.objects.slice(0, 8) : null;
-        if (result.look === 'whole') {
-          levels = Math.max(1, result.pyramidLevels);
-          if (opts.track && spread && opts.level === level) nextLevel(); // a lost cube's frame
-        }
+        if (result.pyramidLevels > 1 || result.look === 'whole') levels = Math.max(1, result.pyramidLevels);
       },
     };
   }
@@ -601,9 +604,8 @@
         const k = ++started, image = grab();
         // Followed, a frame whose looks near the cube find nothing is looked at whole in the
         // same call (pf_tracker's looks).
-        const opts = follow.options();
-        const result = await detectFrame(member, pool.length, image, opts);
-        follow.heard(result, opts);
+        const result = await detectFrame(member, pool.length, image, follow.options());
+        follow.heard(result);
         if (done) done(result);
         if (wanted() && k > drawn) {
           drawn = k;

@@ -141,13 +141,14 @@ test('the demo page detects, draws and reads files', {skip: !HAS_MODEL && `no de
     assert.ok(moved < 3, `the followed cube's corners moved ${moved.toFixed(2)} px`);
 
     // "One level a frame": whole looks go round the 3 pyramid levels, so in 6 frames the level
-    // that finds the cube is looked at twice; following it, the cube is found by the third
-    // frame and kept after.
+    // that finds the cube is looked at twice; following it (the webcam's defaults), the cube
+    // is found by the third frame and kept after, through the refresh at the 16th (one level,
+    // the cube looked for beside it).
     const spreadWhole = await page.evaluate(() => window.partfitDemo.benchmark(6, 320, 240, 1, false, 0, true));
     assert.ok(spreadWhole.found >= 2, `one level a frame found the cube in ${spreadWhole.found} of 6 frames`);
     assert.ok(spreadWhole.found < 6, 'every frame found the cube: were its levels spread?');
-    const spreadFollowed = await page.evaluate(() => window.partfitDemo.benchmark(6, 320, 240, 1, true, 0, true));
-    assert.ok(spreadFollowed.found >= 4, `spread and followed, the cube found in ${spreadFollowed.found} of 6 frames`);
+    const spreadFollowed = await page.evaluate(() => window.partfitDemo.benchmark(20, 320, 240, 1, true, 0, true));
+    assert.ok(spreadFollowed.found >= 18, `spread and followed, the cube found in ${spreadFollowed.found} of 20 frames`);
 
     // The camera panning 4 px a frame (the first scene whose first such frame shows a cube):
     // the followed cube is found in every frame but at most one, nearly all by tracked looks.

@@ -171,6 +171,17 @@ test('windows and tracking match the native tool', {skip: !fs.existsSync(MODEL) 
     });
     assert.deepEqual(byLevel.flatMap((r) => r.candidates), first.candidates);
     assert.equal(statusOf(() => det.detect(pixels, {level: -1})), 2);
+    // A refresh (a whole look in the same call) gives the whole frame's objects; of one level
+    // that does not find the cube (spread), the cube is looked for beside it and kept.
+    const refreshed = det.detect(pixels, {track: first.objects[0], refresh: true});
+    assert.equal(refreshed.look, 'whole');
+    assertSameObjects('refresh', refreshed.objects, native(file)[0]);
+    assert.equal(byLevel[0].objects.length, 0, 'the first level finds nothing in this scene');
+    const oneLevel = det.detect(pixels, {track: first.objects[0], refresh: true, level: 1});
+    assert.equal(oneLevel.look, 'tracked');
+    assert.equal(oneLevel.pyramidLevels, 3);
+    assert.ok(oneLevel.objects.some((o) => Math.max(...o.points.map(([x, y], j) =>
+      Math.hypot(x - first.objects[0].points[j][0], y - first.objects[0].points[j][1]))) < 3), 'the cube lost');
     const inWindow = det.detect(pixels, {window: {x: 300, y: 0, width: 340, height: 240}});
     assertSameObjects('window', inWindow.objects, native('--window', '300,0,340,240', file)[0]);
     assert.ok(inWindow.objects.length > 0);
