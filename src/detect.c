@@ -1550,35 +1550,36 @@ enum pf_status pf_detect_options_track(const pf_detector *d, const pf_object *pr
     return PF_OK;
 }
 
-/* The pixel size of the level for objects of `size` image pixels in a width x height image:
- * 1, or 0 when there is no such level (too small, or enlarged beyond what adds detail), -1
- * when neither is there one for any smaller size (too large). */
-static int level_dims(const pf_detector *d, size_t width, size_t height, double size, size_t *w,
-                      size_t *h)
+/* The pyramid's levels, from the largest objects' to the smallest's: start with *size 0; each
+ * call moves *size on to the next level's object size (image pixels) and gives its pixel
+ * size, *w x *h; false after the last. Sizes too small for a patch, or enlarged beyond what
+ * adds detail, make no level; one too large ends the pyramid. */
+static bool next_level(const pf_detector *d, const pf_detect_options *o, size_t width,
+                       size_t height, double *size, size_t *w, size_t *h)
 {
-    const double scale = d->train_size / size;
-    if (scale > MAX_UPSCALE)
-        return 0; /* enlarging further adds no detail, only cost */
-    *w = (size_t)lround((double)width * scale);
-    *h = (size_t)lround((double)height * scale);
+    const double shorter = (double)(width < height ? width : height);
     const size_t patch = (size_t)d->feature_params.patch_size;
-    if (*w < patch || *h < patch)
-        return 0;
-    return *w > PF_IMAGE_MAX_SIDE || *h > PF_IMAGE_MAX_SIDE ? -1 : 1;
+    for (*size = *size > 0 ? *size / o->level_ratio : o->max_size * shorter;
+         *size >= o->min_size * shorter * 0.999; *size /= o->level_ratio) {
+        const double scale = d->train_size / *size;
+        if (scale > MAX_UPSCALE)
+            continue; /* enlarging further adds no detail, only cost */
+        *w = (size_t)lround((double)width * scale);
+        *h = (size_t)lround((double)height * scale);
+        if (*w < patch || *h < patch)
+            continue;
+        return *w <= PF_IMAGE_MAX_SIDE && *h <= PF_IMAGE_MAX_SIDE; /* else every finer too */
+    }
+    return false;
 }
 
 size_t pf__pyramid_level_of(const pf_detector *d, const pf_detect_options *o, size_t width,
                             size_t height, double level_size)
 {
-    const double shorter = (double)(width < height ? width : height);
-    size_t index = 0;
-    for (double size = o->max_size * shorter; size >= o->min_size * shorter * 0.999; size /= o->level_ratio) {
-        size_t w, h;
-        const int made = level_dims(d, width, height, size, &w, &h);
-        if (made < 0)
-            break;
-        index += (size_t)made;
-        if (made && fabs(size - level_size) <= 1e-9 * size)
+    size_t index = 0, w, h;
+    for (double size = 0; next_level(d, o, width, height, &size, &w, &h);) {
+        index++;
+        if (fabs(size - level_size) <= 1e-9 * size)
             return index;
     }
     return 0;
@@ -1615,7 +1616,6 @@ enum pf_status pf_detect(const pf_detector *d, const pf_image_view *view,
     /* The caller's threshold, else the bundle's, else (NAN) the search's default. */
     const double threshold = isnan(options->threshold) ? d->threshold : options->threshold;
     const size_t patch = (size_t)d->feature_params.patch_size;
-    const double shorter = (double)(gray->width < gray->height ? gray->width : gray->height);
     /* A window's patches see half a patch beyond it (and the gradient a pixel more). */
     const size_t reach = patch / 2 + 2;
     const int windowed = options->roi_width > 0;
@@ -1623,14 +1623,8 @@ enum pf_status pf_detect(const pf_detector *d, const pf_image_view *view,
     /* The levels, from the largest objects (smallest scale) to the smallest. */
     level_job *jobs = NULL;
     size_t n_jobs = 0, cap_jobs = 0;
-    for (double size = options->max_size * shorter; st == PF_OK && size >= options->min_size * shorter * 0.999;
-         size /= options->level_ratio) {
-        size_t w, h;
-        const int made = level_dims(d, gray->width, gray->height, size, &w, &h);
-        if (made < 0)
-            break;
-        if (made == 0)
-            continue;
+    size_t w, h;
+    for (double size = 0; st == PF_OK && next_level(d, options, gray->width, gray->height, &size, &w, &h);) {
         res->pyramid_levels++;
         if (options->level > 0 && res->pyramid_levels != options->level)
             continue;

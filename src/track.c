@@ -269,8 +269,7 @@ static enum pf_status merge(merged *m, pf_detections *look, size_t from, size_t 
     sum->search_ms += one->search_ms;
     sum->total_ms += one->total_ms;
     for (size_t k = 0; k < n_take && k < look->n_objects; k++) {
-        const int best_before = r->n_objects > 0;
-        const double best = best_before ? r->objects[0].score : -INFINITY;
+        const double best = r->n_objects > 0 ? r->objects[0].score : -INFINITY;
         if (merge_object(m, &look->objects[k], from, cap) && r->objects[0].score > best &&
             look->heatmap) { /* the best object's */
             pf_image_free(r->heatmap);
