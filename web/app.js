@@ -563,7 +563,7 @@
   // which the library picks), the followed cubes looked for beside a refresh. The turn is
   // kept here, as the frames are in flight in several workers at once.
   function tracker(enabled, spread) {
-    let last = null, since = 0, level = 1, levels = 1;
+    let last = null, since = 0, level = 1, levels = Infinity; // until a result says
     return {
       options() {
         const whole = !enabled || !last || since >= TRACK_REFRESH;
@@ -582,9 +582,14 @@
         }
         return opts;
       },
-      heard(result) {
-        // Every cube of the frame (the library follows up to 8), best first.
-        last = enabled && result.objects.length > 0 ? result.objects.slice(0, 8) : null;
+      heard(result, opts) {
+        // Every cube of the frame (the library follows up to 8), best first. One level that
+        // finds nothing says nothing of the others: a cube another frame in flight found
+        // meanwhile stays followed.
+        const oneLevel = !opts.track && result.levels < result.pyramidLevels;
+        if (result.objects.length > 0 || !oneLevel) {
+          last = enabled && result.objects.length > 0 ? result.objects.slice(0, 8) : null;
+        }
         if (result.pyramidLevels > 1 || result.look === 'whole') levels = Math.max(1, result.pyramidLevels);
       },
     };
@@ -604,8 +609,9 @@
         const k = ++started, image = grab();
         // Followed, a frame whose looks near the cube find nothing is looked at whole in the
         // same call (pf_tracker's looks).
-        const result = await detectFrame(member, pool.length, image, follow.options());
-        follow.heard(result);
+        const opts = follow.options();
+        const result = await detectFrame(member, pool.length, image, opts);
+        follow.heard(result, opts);
         if (done) done(result);
         if (wanted() && k > drawn) {
           drawn = k;
