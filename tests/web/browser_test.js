@@ -140,6 +140,7 @@ test('the demo page detects, draws and reads files', {skip: !HAS_MODEL && `no de
       Math.min(...whole.map(([u, v]) => Math.hypot(x - u, y - v)))));
     assert.ok(moved < 3, `the followed cube's corners moved ${moved.toFixed(2)} px`);
 
+    assert.ok(await page.isChecked('#spread'), '"One level a frame" is the webcam\'s default');
     // "One level a frame": whole looks go round the 3 pyramid levels, so in 6 frames the level
     // that finds the cube is looked at twice; following it (the webcam's defaults), the cube
     // is found by the third frame and kept after, through the refresh at the 16th (one level,
