@@ -1576,6 +1576,8 @@ static bool next_level(const pf_detector *d, const pf_detect_options *o, size_t 
 size_t pf__pyramid_level_of(const pf_detector *d, const pf_detect_options *o, size_t width,
                             size_t height, double level_size)
 {
+    if (check_options(o) != PF_OK)
+        return 0; /* (a level ratio of 1 would never end) pf_detect says what is wrong */
     size_t index = 0, w, h;
     for (double size = 0; next_level(d, o, width, height, &size, &w, &h);) {
         index++;

@@ -34,7 +34,7 @@ double pf__now_ms(void);
 
 /* The index (from 1, pf_detect_options' level) of the pyramid level pf_detect makes for
  * objects of level_size pixels (pf_object's) in a width x height image under these options'
- * sizes; 0 when it makes none. */
+ * sizes; 0 when it makes none, or the options are out of range. */
 size_t pf__pyramid_level_of(const pf_detector *d, const pf_detect_options *o, size_t width,
                             size_t height, double level_size);
 
