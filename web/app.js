@@ -567,13 +567,9 @@
     return {
       options() {
         const whole = !enabled || !last || since >= TRACK_REFRESH;
-        const opts = {};
-        if (spread && whole) {
-          opts.level = level;
-          level = level < levels ? level + 1 : 1;
-        } else if (spread) {
-          opts.level = level; // spread's rules for the look at a lost cube's level
-        }
+        // A tracked frame passes its level too: spread's rules for a look at a lost cube's.
+        const opts = spread ? {level} : {};
+        if (spread && whole) level = level < levels ? level + 1 : 1;
         if (whole) since = 0;
         else since++;
         if (enabled && last) {
