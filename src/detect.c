@@ -776,7 +776,6 @@ typedef struct level_check {
     double train_size;
     int has_frame;
     double frame[3][3]; /* columns: the model's edges from the front vertex to 1, 3 and 5 */
-    double frame_norm;  /* its 2-norm, rounded up */
     double min_rigidity;
     /* Edge support (cube models): the level's gradient and its mean magnitude. */
     const pf_image *gx, *gy;
@@ -850,65 +849,23 @@ static void level_check_init(level_check *lc, const pf_shape *shape, double trai
     for (int a = 0; a < 3; a++)
         for (int e = 0; e < 3; e++)
             lc->frame[a][e] = sd.points[2 * e + 1][a] - sd.points[0][a];
-    /* The frame's 2-norm: the square root of F^T F's largest eigenvalue (the smallest of its
-     * negative), with a margin for rounding, and never above the Frobenius norm (which bounds
-     * it too). */
-    double neg[3][3] = {{0}}, f2 = 0;
-    for (int a = 0; a < 3; a++)
-        for (int b = 0; b < 3; b++)
-            for (int k = 0; k < 3; k++)
-                neg[a][b] -= lc->frame[k][a] * lc->frame[k][b];
-    for (int a = 0; a < 3; a++)
-        f2 -= neg[a][a];
-    double top = -pf__sym_eig_min(3, (const double(*)[3])neg);
-    lc->frame_norm = fmin(sqrt(f2), sqrt(fmax(top, 0)) * (1 + 1e-9) + 1e-12 * sqrt(f2));
-}
-
-/* The singular values of a linear part (2 x 3) times the cube's edge frame. */
-static void frame_singular(const level_check *lc, const double (*map)[4], double *big, double *small)
-{
-    double N[2][3] = {{0}};
-    for (int r = 0; r < 2; r++)
-        for (int e = 0; e < 3; e++)
-            for (int k = 0; k < 3; k++)
-                N[r][e] += map[r][k] * lc->frame[k][e];
-    double fro2, prod = pf__map_area(3, (const double(*)[3])N, &fro2);
-    double sum = sqrt(fro2 + 2 * prod), diff2 = fro2 - 2 * prod;
-    *big = 0.5 * (sum + (diff2 > 0 ? sqrt(diff2) : 0));
-    *small = *big > 0 ? prod / *big : 0;
 }
 
 /* The ratio of the singular values of the map's linear part times the cube's edge frame. */
 static double rigidity(const level_check *lc, const pf_affine_result *a)
 {
-    double big, small;
-    frame_singular(lc, (const double(*)[4])a->map, &big, &small);
-    return big > 0 && small > 0 ? small / big : 0;
-}
-
-/* For the search: could a map within delta of this linear part be rigid enough? The frame's
- * product moves by at most delta |frame|_2 in the 2-norm, and so does each singular value
- * (Weyl), so the ratio is at most (small + eps) / (big - eps). */
-static int level_accepts_near(const double linear[2][3], double delta, void *user)
-{
-    const level_check *lc = user;
-    if (!lc->has_frame || lc->min_rigidity <= 0)
-        return 1;
-    double map[2][4] = {{0}}, big, small;
+    double L[2][3];
     for (int r = 0; r < 2; r++)
         for (int k = 0; k < 3; k++)
-            map[r][k] = linear[r][k];
-    frame_singular(lc, (const double(*)[4])map, &big, &small);
-    double eps = delta * lc->frame_norm * (1 + 1e-9) + 1e-12 * big;
-    return big <= eps || small + eps >= lc->min_rigidity * (big - eps);
+            L[r][k] = a->map[r][k];
+    return pf__rigidity(3, (const double(*)[3])L, (const double(*)[3])lc->frame);
 }
 
+/* The search's test of an assignment (its rigidity the search tests itself, min_rigidity). */
 static int level_accepts(const pf_detection *det, void *user)
 {
     const level_check *lc = user;
     if (!plausible(det, lc->n_points, lc->train_size))
-        return 0;
-    if (lc->has_frame && lc->min_rigidity > 0 && rigidity(lc, &det->fit.affine) < lc->min_rigidity)
         return 0;
     return lc->min_edge_support <= 0 || edge_support(lc, det) >= lc->min_edge_support;
 }
@@ -1357,8 +1314,11 @@ static void run_level(const level_inputs *in, level_job *job)
                                   : fmin(options->search_rigidity, options->min_rigidity),
                          gx, gy, grad_mean, options->min_edge_support);
         sp.accept = level_accepts;
-        sp.accept_near = level_accepts_near;
         sp.accept_user = &lc;
+        if (lc.has_frame) {
+            sp.min_rigidity = lc.min_rigidity;
+            memcpy(sp.rigid_frame, lc.frame, sizeof sp.rigid_frame);
+        }
         if (followed) {
             if (!masks && !(masks = malloc((n_cand ? n_cand : 1) * sizeof *masks))) {
                 st = PF_ERR_NOMEM;

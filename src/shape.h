@@ -74,6 +74,29 @@ static inline double pf__map_area(size_t dim, const double L[2][3], double *fro2
     return sqrt(cx * cx + cy * cy + cz * cz);
 }
 
+/* The singular values of L F, L a 2 x dim linear part and F dim x dim: a map's rigidity is
+ * small / big, 1 for a scaled rigid view of F's columns (a cube's three edges). */
+static inline void pf__frame_singular(size_t dim, const double L[2][3], const double F[3][3],
+                                      double *big, double *small)
+{
+    double N[2][3] = {{0}};
+    for (size_t r = 0; r < 2; r++)
+        for (size_t e = 0; e < dim; e++)
+            for (size_t k = 0; k < dim; k++)
+                N[r][e] += L[r][k] * F[k][e];
+    double fro2, prod = pf__map_area(dim, (const double(*)[3])N, &fro2);
+    double sum = sqrt(fro2 + 2 * prod), diff2 = fro2 - 2 * prod;
+    *big = 0.5 * (sum + (diff2 > 0 ? sqrt(diff2) : 0));
+    *small = *big > 0 ? prod / *big : 0;
+}
+
+static inline double pf__rigidity(size_t dim, const double L[2][3], const double F[3][3])
+{
+    double big, small;
+    pf__frame_singular(dim, L, F, &big, &small);
+    return big > 0 && small > 0 ? small / big : 0;
+}
+
 /* Smallest eigenvalue of a symmetric d x d matrix, d <= 3 (closed forms). */
 double pf__sym_eig_min(size_t d, const double a[3][3]);
 

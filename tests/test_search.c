@@ -470,6 +470,99 @@ static void test_accept_near(void **state)
     }
 }
 
+/* pf_search_params.min_rigidity: the ratio of the singular values of L F, by the test's own
+ * arithmetic. */
+static double frame_rigidity(const pf_detection *det, const double F[3][3])
+{
+    double N[2][3] = {{0}}, big, small;
+    size_t dim = det->fit.affine.dim;
+    for (int r = 0; r < 2; r++)
+        for (size_t e = 0; e < dim; e++)
+            for (size_t k = 0; k < dim; k++)
+                N[r][e] += det->fit.affine.map[r][k] * F[k][e];
+    linear_singular((const double(*)[3])N, &big, &small);
+    return big > 0 ? small / big : 0;
+}
+
+typedef struct {
+    double bar;
+    const double (*frame)[3];
+} frame_rule;
+
+static int frame_accept(const pf_detection *det, void *user)
+{
+    const frame_rule *rule = user;
+    return frame_rigidity(det, rule->frame) >= rule->bar;
+}
+
+/* The built-in rigidity bound: the brute force over its domain and the branch and bound
+ * agree, every detection is rigid enough, and it finds what the same test as the caller's
+ * accept() finds, with fewer fits (it prunes; accept() alone cannot). Frames are the cube's
+ * edges from its front vertex (3D) or random ones. */
+static void test_min_rigidity(void **state)
+{
+    (void)state;
+    for (size_t dim = 2; dim <= 3; dim++) {
+        pf_shape *shape;
+        pf_shape_desc d;
+        cube_setup(dim, &shape, &d, NULL);
+        int changed = 0, instances = dim == 2 ? 120 : 80;
+        double fits_bound = 0, fits_accept = 0;
+        for (int t = 0; t < instances; t++) {
+            size_t n = 6 + (size_t)(urand() * (dim == 2 ? 3 : 2));
+            pf_candidate c[16];
+            int truth[16];
+            instance(&d, n, (int)(urand() * 3), 0.01 + 0.03 * urand(), c, truth, t % 3 == 0);
+            pf_search_params p;
+            pf_search_params_default(&p);
+            p.threshold = t % 2 ? -INFINITY : NAN;
+            pf_detection free_best;
+            size_t n_free;
+            assert_int_equal(pf_search(shape, c, n, &p, &free_best, 1, &n_free, NULL), PF_OK);
+            double F[3][3] = {{0}};
+            for (size_t a = 0; a < dim; a++)
+                for (size_t e = 0; e < dim; e++)
+                    F[a][e] = dim == 3 && t % 2 ? d.points[2 * e + 1][a] - d.points[0][a]
+                                                : (a == e) + 0.4 * nrand();
+            p.min_rigidity = 0.4 + 0.55 * urand();
+            memcpy(p.rigid_frame, F, sizeof F);
+            pf_detection brute[2], fast[2];
+            size_t nb = brute_equals_fast(shape, c, n, &p, brute, fast);
+            pf_search_stats st;
+            size_t nf;
+            assert_int_equal(pf_search(shape, c, n, &p, fast, 2, &nf, &st), PF_OK);
+            fits_bound += st.fits;
+            for (size_t k = 0; k < nf; k++)
+                assert_true(frame_rigidity(&fast[k], (const double(*)[3])F) >=
+                            p.min_rigidity * (1 - 1e-12));
+            frame_rule rule = {p.min_rigidity, (const double(*)[3])F};
+            pf_search_params q;
+            pf_search_params_default(&q);
+            q.threshold = p.threshold;
+            q.accept = frame_accept;
+            q.accept_user = &rule;
+            pf_detection by_accept[2];
+            size_t na;
+            assert_int_equal(pf_search(shape, c, n, &q, by_accept, 2, &na, &st), PF_OK);
+            fits_accept += st.fits;
+            assert_int_equal(na, nf);
+            for (size_t k = 0; k < nf; k++) {
+                assert_true(fabs(by_accept[k].objective - fast[k].objective) <=
+                            1e-9 * (1 + fabs(fast[k].objective)));
+                if (!same_assignment(&by_accept[k], &fast[k], 7))
+                    break; /* a tie */
+            }
+            changed += n_free > 0 && (nb == 0 || !same_assignment(&brute[0], &free_best, 7));
+        }
+        print_message("      dim %zu: %d of %d instances changed by the bound; fits %.0f with "
+                      "it, %.0f with the same test as accept()\n",
+                      dim, changed, instances, fits_bound, fits_accept);
+        assert_true(changed > 0);
+        assert_true(fits_bound < fits_accept);
+        pf_shape_free(shape);
+    }
+}
+
 /* Seeds from the most confident candidates only: brute force over the same domain (every
  * assignment whose seed lies among them) finds what the branch and bound finds; a limit of n
  * or more is no limit. */
@@ -775,6 +868,16 @@ static void test_bad_input(void **state)
     q = p;
     q.deepening_passes = 65;
     assert_int_equal(pf_search(shape, c, 8, &q, det, 2, &nd, NULL), PF_ERR_ARG);
+    q = p;
+    q.min_rigidity = NAN;
+    assert_int_equal(pf_search(shape, c, 8, &q, det, 2, &nd, NULL), PF_ERR_ARG);
+    q.min_rigidity = 1.5;
+    assert_int_equal(pf_search(shape, c, 8, &q, det, 2, &nd, NULL), PF_ERR_ARG);
+    q.min_rigidity = -0.1;
+    assert_int_equal(pf_search(shape, c, 8, &q, det, 2, &nd, NULL), PF_ERR_ARG);
+    q.min_rigidity = 0.5;
+    q.rigid_frame[1][0] = INFINITY;
+    assert_int_equal(pf_search(shape, c, 8, &q, det, 2, &nd, NULL), PF_ERR_ARG);
     c[3].x = NAN;
     assert_int_equal(pf_search(shape, c, 8, &p, det, 2, &nd, NULL), PF_ERR_ARG);
     c[3].x = 5;
@@ -809,6 +912,7 @@ int main(void)
         cmocka_unit_test(test_scale_range_and_accept),
         cmocka_unit_test(test_seed_candidates),
         cmocka_unit_test(test_accept_near),
+        cmocka_unit_test(test_min_rigidity),
         cmocka_unit_test(test_invariance),
         cmocka_unit_test(test_two_objects),          cmocka_unit_test(test_deterministic),
         cmocka_unit_test(test_work_limit),

@@ -331,6 +331,9 @@ static void fit_usage(FILE *to)
             "  --min-scale S --max-scale S  the fitted map's scale (mean singular value, image\n"
             "                      units a model unit) must lie between (default any)\n"
             "  --max-extent D      observed candidates of one object at most D apart (default any)\n"
+            "  --min-rigidity R    3D cube models: the fitted camera times the cube's edges from\n"
+            "                      its front vertex has singular values in a ratio >= R, as the\n"
+            "                      detector requires (it searches with 0.7; default 0: off)\n"
             "  --seed-candidates N an object's seed must lie among the N most confident\n"
             "                      candidates; the rest may only complete one (default all)\n"
             "  --max-fits N        stop with an error after N fits (default no limit)\n"
@@ -374,6 +377,8 @@ int cmd_fit(int argc, char **argv)
             sp.max_scale = strtod(v, &end), i++;
         } else if (v && !strcmp(a, "--max-extent")) {
             sp.max_extent = strtod(v, &end), i++;
+        } else if (v && !strcmp(a, "--min-rigidity")) {
+            sp.min_rigidity = strtod(v, &end), i++;
         } else if (v && !strcmp(a, "--seed-candidates")) {
             sp.seed_candidates = strtoull(v, &end, 10), i++;
         } else if (v && !strcmp(a, "--max-fits")) {
@@ -398,6 +403,18 @@ int cmd_fit(int argc, char **argv)
     enum pf_status st = pf_shape_load_file(shape_path, &shape);
     if (st != PF_OK)
         return cli_fail("fit", shape_path, st);
+    if (sp.min_rigidity != 0) {
+        pf_shape_desc d;
+        pf_shape_describe(shape, &d);
+        if (d.dim != 3 || d.n_points != 7) {
+            fprintf(stderr, "partfit fit: --min-rigidity needs a 3D cube model (7 points)\n");
+            pf_shape_free(shape);
+            return 2;
+        }
+        for (int a = 0; a < 3; a++) /* the edges from the front vertex to corners 1, 3, 5 */
+            for (int e = 0; e < 3; e++)
+                sp.rigid_frame[a][e] = d.points[2 * e + 1][a] - d.points[0][a];
+    }
     FILE *in = in_path ? fopen(in_path, "rb") : stdin;
     if (!in) {
         fprintf(stderr, "partfit fit: cannot open %s: %s\n", in_path, strerror(errno));

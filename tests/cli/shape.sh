@@ -55,6 +55,24 @@ cmp "$tmp/fast.txt" "$tmp/brute.txt"
     grep -q '"observed": \[true, true, true, true, true, true, true\]'
 if "$tool" fit --shape models/cube3d.shape --json --max-extent 50 < "$tmp/cands.json" |
     grep -q '"observed": \[true, true, true, true, true, true, true\]'; then exit 1; fi
+# Rigidity: the cube seen nearly along its diagonal passes 0.8; squashed to 0.4 of its height,
+# the same corners are a flat box's, found without the bar and not as 7 corners with it.
+"$tool" fit --shape models/cube3d.shape --json --min-rigidity 0.8 < "$tmp/cands.json" |
+    grep -q '"observed": \[true, true, true, true, true, true, true\]'
+awk '{ s = $0; out = ""
+    while (match(s, /\[[0-9.]+, [0-9.]+, /)) {
+        t = substr(s, RSTART + 1, RLENGTH - 3); split(t, xy, ", ")
+        out = out substr(s, 1, RSTART - 1) sprintf("[%s, %.3f, ", xy[1], 200 + (xy[2] - 200) * 0.4)
+        s = substr(s, RSTART + RLENGTH)
+    }
+    print out s }' "$tmp/cands.json" > "$tmp/flat.json"
+"$tool" fit --shape models/cube3d.shape --json < "$tmp/flat.json" |
+    grep -q '"observed": \[true, true, true, true, true, true, true\]'
+if "$tool" fit --shape models/cube3d.shape --json --min-rigidity 0.8 < "$tmp/flat.json" |
+    grep -q '"observed": \[true, true, true, true, true, true, true\]'; then exit 1; fi
+if "$tool" fit --shape models/cube2d.shape --min-rigidity 0.8 < "$tmp/cands.json" 2>"$tmp/err"; then exit 1; fi
+grep -q "3D cube model" "$tmp/err"
+if "$tool" fit --shape models/cube3d.shape --min-rigidity 1.5 < "$tmp/cands.json" 2>/dev/null; then exit 1; fi
 for limit in 3 5; do
     "$tool" fit --shape models/cube2d.shape --json --seed-candidates $limit --threshold -1000 \
         < "$tmp/small.json" | sed 's/"timing_ms".*//' > "$tmp/fast.txt"
