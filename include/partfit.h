@@ -981,9 +981,9 @@ typedef struct pf_search_params {
     /* Rigidity: > 0 counts only assignments whose map's linear part L (2 x dim) times
      * rigid_frame (dim x dim; its columns are model edges that a rigid view keeps orthogonal
      * and of one length, as the cube's three edges from its front vertex) has singular values
-     * in at least this ratio (smaller / larger; at most 1). The search prunes by it exactly:
-     * at partial fits, as accept_near would, and before each seed's map is made. Default 0:
-     * off. The detector sets it for cube models (a frame that is not finite is refused). */
+     * in at least this ratio (smaller / larger; at most 1). The search prunes by it exactly
+     * at partial fits, as accept_near would (Weyl's inequality). Default 0: off. The
+     * detector sets it for cube models (a frame that is not finite is refused). */
     double min_rigidity;
     double rigid_frame[3][3];  /* default the identity */
     size_t deepening_passes;   /* at most this many passes of iterative deepening before the one

@@ -102,10 +102,8 @@ typedef struct search {
     int (*accept)(const pf_detection *, void *);
     void *accept_user;
     int (*accept_near)(const double[2][3], double, void *);
-    /* pf_search_params.min_rigidity, its frame, the frame's 2-norm (rounded up) and, for the
-     * test before a seed's map is made, its 2-norm over twice its smallest singular value
-     * (rounded up; INFINITY when that cannot be bounded) */
-    double min_rigidity, frame[3][3], frame_norm, frame_spread;
+    /* pf_search_params.min_rigidity, its frame and the frame's 2-norm (rounded up) */
+    double min_rigidity, frame[3][3], frame_norm;
     double floor_F;      /* this pass looks only at assignments with F >= floor_F */
     size_t n;            /* active candidates, by rank */
     cand *c;
@@ -164,12 +162,13 @@ static bool may_accept_near(const search *s, const double L[2][3], double dmax)
            (!s->accept_near || s->accept_near(L, delta, s->accept_user));
 }
 
-/* The rigidity bound's frame, its 2-norm rounded up and its spread (above); false when the
- * frame is not finite. */
+/* The rigidity bound's frame and its 2-norm: the square root of F^T F's largest eigenvalue
+ * (the smallest of its negative), with a margin for rounding, and never above the Frobenius
+ * norm (which bounds it too). False when the frame is not finite. */
 static bool rigidity_setup(search *s, const pf_search_params *params)
 {
     size_t d = s->dim;
-    double gram[3][3] = {{0}}, neg[3][3] = {{0}}, f2 = 0;
+    double neg[3][3] = {{0}}, f2 = 0;
     for (size_t a = 0; a < d; a++)
         for (size_t b = 0; b < d; b++) {
             if (!isfinite(params->rigid_frame[a][b]))
@@ -180,19 +179,13 @@ static bool rigidity_setup(search *s, const pf_search_params *params)
         for (size_t b = 0; b < d; b++)
             for (size_t k = 0; k < d; k++)
                 neg[a][b] -= s->frame[k][a] * s->frame[k][b];
-    for (size_t a = 0; a < d; a++) {
+    for (size_t a = 0; a < d; a++)
         f2 -= neg[a][a];
-        for (size_t b = 0; b < d; b++)
-            gram[a][b] = -neg[a][b];
-    }
-    double top = -pf__sym_eig_min(d, (const double(*)[3])neg);
-    double low = pf__sym_eig_min(d, (const double(*)[3])gram) - 1e-9 * f2;
     if (!isfinite(f2))
         return false;
+    double top = -pf__sym_eig_min(d, (const double(*)[3])neg);
     s->min_rigidity = params->min_rigidity;
     s->frame_norm = fmin(sqrt(f2), sqrt(fmax(top, 0)) * (1 + 1e-9) + 1e-12 * sqrt(f2));
-    /* (a frame near singular leaves the test before the map to rigid_near()) */
-    s->frame_spread = low > 0 ? s->frame_norm / (2 * sqrt(low)) * (1 + 1e-9) : INFINITY;
     return true;
 }
 
@@ -1330,8 +1323,6 @@ typedef struct hyp {
     const cand *z1;
     double L0[2][3], B0[2][2], P0[PF_MAX_PARTS][2];
     size_t floor_rank[PF_MAX_PARTS];
-    /* With a rigidity bound: the map times the frame is N0 + u f^T. */
-    double N0[2][3], f[3];
 } hyp;
 
 static void prepare_hyp(search *s, const seed *sd, hyp *h)
@@ -1378,47 +1369,6 @@ static void prepare_hyp(search *s, const seed *sd, hyp *h)
         size_t u = sd->level[q];
         h->floor_rank[i] = u > 0 ? sd->rank[u - 1] : SIZE_MAX;
     }
-    if (s->min_rigidity > 0) {
-        const double(*F)[3] = (const double(*)[3])s->frame;
-        for (size_t c = 0; c < d; c++) {
-            h->f[c] = 0;
-            for (size_t a = 0; a < d; a++)
-                h->f[c] += tp->Einv[d - 1][a] * F[a][c];
-            for (size_t row = 0; row < 2; row++) {
-                h->N0[row][c] = 0;
-                for (size_t a = 0; a < d; a++)
-                    h->N0[row][c] += h->L0[row][a] * F[a][c];
-            }
-        }
-    }
-}
-
-/* The rigidity bound at a seed before its map is made, from the hypothesis's parts. A
- * completion moves the map by at most dmax = kappa abar (seed_scale_bounds()), and the map's
- * mean singular value abar is at most (big + small) / (2 sigma_min(F)) of L F's, so
- * rigid_near() can only pass if small + e >= rho (big - e) with e = kappa |F|_2 (big + small)
- * / (2 sigma_min(F)). That is a ratio small / big >= t, tested on the eigenvalues of N N^T
- * (N = L F = N0 + u f^T) without a root: they are in a ratio below t^2 = s exactly when
- * (1 + s)^2 det < s trace^2. It refuses only what rigid_near() would; it is cheaper. */
-static bool seed_may_be_rigid(const search *s, const hyp *h, const double u[2], double gamma,
-                              double lambda)
-{
-    if (!(lambda > 2 * gamma) || !isfinite(s->frame_spread))
-        return true;
-    double kappa = (2 * gamma + sqrt(2 * gamma * lambda)) / (lambda - 2 * gamma);
-    double e = kappa * s->frame_spread * (1 + 1e-6), rho = s->min_rigidity;
-    double A = 1 + (1 + rho) * e, B = rho - (1 + rho) * (e + 1e-12);
-    if (!(B > 1e-3 * A))
-        return true; /* (and a ratio that small is not worth the rounding) */
-    double a00 = 0, a11 = 0, a01 = 0;
-    for (size_t c = 0; c < s->dim; c++) {
-        double n0 = h->N0[0][c] + u[0] * h->f[c], n1 = h->N0[1][c] + u[1] * h->f[c];
-        a00 += n0 * n0;
-        a11 += n1 * n1;
-        a01 += n0 * n1;
-    }
-    double T = a00 + a11, D = a00 * a11 - a01 * a01, A2 = A * A, B2 = B * B;
-    return (A2 + B2) * (A2 + B2) * D >= A2 * B2 * T * T * (1 - 1e-9);
 }
 
 /* node()'s scale bounds for a complete seed, whose map interpolates its members (residual 0):
@@ -1458,8 +1408,6 @@ static bool seed_may_win(search *s, const seed *sd, hyp *h, size_t r, double bas
     const cand *z1 = h->z1;
     const double u[2] = {s->c[r].x - z1->x, s->c[r].y - z1->y};
     s->fits++; /* the seed's interpolating map */
-    if (s->min_rigidity > 0 && !seed_may_be_rigid(s, h, u, ub - bound + tol, tp->lambda))
-        return false;
     double L[2][3] = {{0}};
     for (size_t row = 0; row < 2; row++)
         for (size_t a = 0; a < d; a++)
