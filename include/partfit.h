@@ -975,8 +975,7 @@ typedef struct pf_search_params {
      * (2 x dim, the rest 0) lies within delta of this one's (Frobenius norm); 0 says none, and
      * the search prunes every assignment the branch and bound knows to be that near (it asks
      * at partial fits, where the objective bounds how far completions move the map). It must
-     * answer 1 whenever accept() might: the search stays exact only then. The detector's
-     * rigidity test prunes so. Default NULL. */
+     * answer 1 whenever accept() might: the search stays exact only then. Default NULL. */
     int (*accept_near)(const double linear[2][3], double delta, void *user);
     /* Rigidity: > 0 counts only assignments whose map's linear part L (2 x dim) times
      * rigid_frame (dim x dim; its columns are model edges that a rigid view keeps orthogonal

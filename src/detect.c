@@ -854,11 +854,7 @@ static void level_check_init(level_check *lc, const pf_shape *shape, double trai
 /* The ratio of the singular values of the map's linear part times the cube's edge frame. */
 static double rigidity(const level_check *lc, const pf_affine_result *a)
 {
-    double L[2][3];
-    for (int r = 0; r < 2; r++)
-        for (int k = 0; k < 3; k++)
-            L[r][k] = a->map[r][k];
-    return pf__rigidity(3, (const double(*)[3])L, (const double(*)[3])lc->frame);
+    return pf__rigidity(3, (const double(*)[4])a->map, (const double(*)[3])lc->frame);
 }
 
 /* The search's test of an assignment (its rigidity the search tests itself, min_rigidity). */

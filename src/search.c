@@ -327,15 +327,10 @@ static void leaf(search *s, const int *assign)
          * a leaf, and refusing one changes no bound. */
         pf_detection det;
         make_detection(s, assign, F, conf, &det);
-        if (s->min_rigidity > 0) {
-            double L[2][3] = {{0}};
-            for (size_t row = 0; row < 2; row++)
-                for (size_t k = 0; k < s->dim; k++)
-                    L[row][k] = det.fit.affine.map[row][k];
-            if (pf__rigidity(s->dim, (const double(*)[3])L, (const double(*)[3])s->frame) <
-                s->min_rigidity)
-                return;
-        }
+        if (s->min_rigidity > 0 &&
+            pf__rigidity(s->dim, (const double(*)[4])det.fit.affine.map,
+                         (const double(*)[3])s->frame) < s->min_rigidity)
+            return;
         if (s->accept && !s->accept(&det, s->accept_user))
             return;
     }

@@ -90,10 +90,14 @@ static inline void pf__frame_singular(size_t dim, const double L[2][3], const do
     *small = *big > 0 ? prod / *big : 0;
 }
 
-static inline double pf__rigidity(size_t dim, const double L[2][3], const double F[3][3])
+/* The rigidity of a fitted map (pf_affine_result.map: its linear part, then the shift). */
+static inline double pf__rigidity(size_t dim, const double map[2][4], const double F[3][3])
 {
-    double big, small;
-    pf__frame_singular(dim, L, F, &big, &small);
+    double L[2][3] = {{0}}, big, small;
+    for (size_t r = 0; r < 2; r++)
+        for (size_t k = 0; k < dim; k++)
+            L[r][k] = map[r][k];
+    pf__frame_singular(dim, (const double(*)[3])L, F, &big, &small);
     return big > 0 && small > 0 ? small / big : 0;
 }
 
