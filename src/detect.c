@@ -776,7 +776,6 @@ typedef struct level_check {
     double train_size;
     int has_frame;
     double frame[3][3]; /* columns: the model's edges from the front vertex to 1, 3 and 5 */
-    double min_rigidity;
     /* Edge support (cube models): the level's gradient and its mean magnitude. */
     const pf_image *gx, *gy;
     double grad_mean, min_edge_support;
@@ -832,15 +831,14 @@ static double edge_support(const level_check *lc, const pf_detection *det)
 }
 
 static void level_check_init(level_check *lc, const pf_shape *shape, double train_size,
-                             double min_rigidity, const pf_image *gx, const pf_image *gy,
-                             double grad_mean, double min_edge_support)
+                             const pf_image *gx, const pf_image *gy, double grad_mean,
+                             double min_edge_support)
 {
     pf_shape_desc sd;
     pf_shape_describe(shape, &sd);
     memset(lc, 0, sizeof *lc);
     lc->n_points = sd.n_points;
     lc->train_size = train_size;
-    lc->min_rigidity = min_rigidity;
     lc->has_frame = sd.dim == 3 && sd.n_points == 7;
     lc->gx = gx;
     lc->gy = gy;
@@ -1305,14 +1303,13 @@ static void run_level(const level_inputs *in, level_job *job)
          * cubes followed at 8 and 16 px a frame; with 0.9, 169 and 153). */
         const int followed = tracks(options, d->shapes[s]);
         level_check lc;
-        level_check_init(&lc, d->shapes[s], d->train_size,
-                         followed ? options->min_rigidity
-                                  : fmin(options->search_rigidity, options->min_rigidity),
-                         gx, gy, grad_mean, options->min_edge_support);
+        level_check_init(&lc, d->shapes[s], d->train_size, gx, gy, grad_mean,
+                         options->min_edge_support);
         sp.accept = level_accepts;
         sp.accept_user = &lc;
         if (lc.has_frame) {
-            sp.min_rigidity = lc.min_rigidity;
+            sp.min_rigidity = followed ? options->min_rigidity
+                                       : fmin(options->search_rigidity, options->min_rigidity);
             memcpy(sp.rigid_frame, lc.frame, sizeof sp.rigid_frame);
         }
         if (followed) {
